@@ -1,0 +1,53 @@
+# handcap: real-time hand motion capture (Lin, Wu & Huang) as a streaming engine.
+# Top level: kernels (pure image/likelihood kernels), engine (model, pose, filter,
+# tracker, pipeline), platform (sources, clocks, threads), apps (thin mains), tests.
+cmake_minimum_required(VERSION 3.25)
+project(handcap VERSION 0.1.0 DESCRIPTION "Hand motion capture engine" LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(HANDCAP_WERROR "Treat warnings as errors (CI)" OFF)
+option(HANDCAP_BUILD_TESTS "Build unit tests" ON)
+option(HANDCAP_BUILD_BENCHMARKS "Build Google Benchmark micro-benchmarks" ON)
+option(HANDCAP_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(HANDCAP_WITH_LIBCAMERA "Build the libcamera source (needs libcamera 0.0.3)" ON)
+set(HANDCAP_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address;undefined' or 'thread'")
+
+include(cmake/HandcapOptions.cmake)
+
+find_program(HANDCAP_CCACHE ccache)
+if(HANDCAP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${HANDCAP_CCACHE})
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(TBB REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(hwy REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+if(HANDCAP_WITH_LIBCAMERA)
+  pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+endif()
+
+add_subdirectory(kernels)
+add_subdirectory(engine)
+add_subdirectory(platform)
+add_subdirectory(apps)
+
+if(HANDCAP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

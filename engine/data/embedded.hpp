@@ -1,0 +1,12 @@
+// Data shipped in the repository and compiled into the engine (see
+// engine/data/PROVENANCE.md), so the product needs no files at run time.
+#pragma once
+
+#include <string_view>
+
+namespace handcap::embedded {
+
+std::string_view hand_default_json();  // engine/data/hand_default.json (the spec's example)
+std::string_view space_json();         // engine/data/space.json (learned configuration space)
+
+}  // namespace handcap::embedded

@@ -1,0 +1,6 @@
+# Pure image and likelihood kernels: no model knowledge, no allocation after
+# configure. SIMD kernels (Highway, run-time dispatch) sit beside scalar references.
+file(GLOB_RECURSE HANDCAP_KERNELS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(handcap_kernels STATIC ${HANDCAP_KERNELS_SOURCES})
+target_include_directories(handcap_kernels PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(handcap_kernels PUBLIC hwy::hwy PRIVATE handcap_options)

@@ -1,0 +1,50 @@
+// Per-frame image observations of the pipeline's edge stage, consumed by the
+// palm ICP (paper 3.2) and the articulation likelihood (paper 4.2). All maps
+// have the frame's size and are allocated once (EdgeMaps::allocate); a frame
+// fills only its region of interest `roi` (outside it the maps hold "no edge",
+// "background" and the capped distance).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "kernels/raster/depth_raster.hpp"  // PixelBox
+
+namespace handcap::kernels {
+
+struct EdgeMaps {
+  int width = 0, height = 0;
+  PixelBox roi;                      // region processed this frame (inclusive)
+
+  std::vector<uint8_t> smooth;       // Gaussian-smoothed grey image
+  std::vector<int16_t> gx, gy;       // Sobel gradient of `smooth` (3x3, unnormalised)
+  std::vector<uint8_t> edge;         // 255 at edge pixels (Canny-style), else 0
+  std::vector<uint8_t> silhouette;   // 255 where the pixel differs from the background (clean background)
+  std::vector<float> distance;       // Euclidean distance to the nearest edge pixel, capped at max_distance
+  std::vector<int32_t> nearest;      // index y*width+x of that edge pixel, -1 when none within the cap
+
+  int edge_count = 0;                // number of edge pixels in roi
+  int silhouette_area = 0;           // number of silhouette pixels (A_I of paper 4.2)
+  PixelBox silhouette_box;           // bounding box of the silhouette
+  float background_level = 0.f;      // estimated background grey level
+  float max_distance = 32.f;
+
+  void allocate(int w, int h) {
+    width = w;
+    height = h;
+    const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    smooth.assign(n, 0);
+    gx.assign(n, 0);
+    gy.assign(n, 0);
+    edge.assign(n, 0);
+    silhouette.assign(n, 0);
+    distance.assign(n, max_distance);
+    nearest.assign(n, -1);
+    roi = PixelBox{};
+    silhouette_box = PixelBox{};
+  }
+  std::size_t index(int x, int y) const noexcept { return static_cast<std::size_t>(y) * width + x; }
+};
+
+}  // namespace handcap::kernels
