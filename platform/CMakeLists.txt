@@ -2,7 +2,7 @@
 # clocks, threads, terminal and network sinks.
 file(GLOB_RECURSE HANDCAP_PLATFORM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(NOT HANDCAP_WITH_LIBCAMERA)
-  list(FILTER HANDCAP_PLATFORM_SOURCES EXCLUDE REGEX ".*/libcamera/.*")
+  list(FILTER HANDCAP_PLATFORM_SOURCES EXCLUDE REGEX ".*/libcamera/libcamera_backend\\.cpp$")
 endif()
 add_library(handcap_platform STATIC ${HANDCAP_PLATFORM_SOURCES})
 target_include_directories(handcap_platform PUBLIC ${PROJECT_SOURCE_DIR})

@@ -2,7 +2,9 @@
 // palm ICP (paper 3.2) and the articulation likelihood (paper 4.2). All maps
 // have the frame's size and are allocated once (EdgeMaps::allocate); a frame
 // fills only its region of interest `roi` (outside it the maps hold "no edge",
-// "background" and the capped distance).
+// "background", zero gradient), except `silhouette` (whole frame) and
+// `distance`/`nearest` (filled in `distance_box`, capped / -1 outside it).
+// Filled by kernels::EdgeExtractor (kernels/edges/edge_extractor.hpp, docs/edges.md).
 #pragma once
 
 #include <cstddef>
@@ -19,15 +21,21 @@ struct EdgeMaps {
 
   std::vector<uint8_t> smooth;       // Gaussian-smoothed grey image
   std::vector<int16_t> gx, gy;       // Sobel gradient of `smooth` (3x3, unnormalised)
+  std::vector<uint16_t> magnitude;   // |gx| + |gy| (L1 gradient magnitude, the Canny strength)
   std::vector<uint8_t> edge;         // 255 at edge pixels (Canny-style), else 0
   std::vector<uint8_t> silhouette;   // 255 where the pixel differs from the background (clean background)
   std::vector<float> distance;       // Euclidean distance to the nearest edge pixel, capped at max_distance
   std::vector<int32_t> nearest;      // index y*width+x of that edge pixel, -1 when none within the cap
+  PixelBox distance_box;             // region where distance/nearest were computed this frame (inclusive;
+                                     // the edges' box grown by max_distance); outside: capped / -1
 
   int edge_count = 0;                // number of edge pixels in roi
   int silhouette_area = 0;           // number of silhouette pixels (A_I of paper 4.2)
   PixelBox silhouette_box;           // bounding box of the silhouette
   float background_level = 0.f;      // estimated background grey level
+  float noise_sigma = 0.f;           // estimated sensor noise sigma (grey levels, robust, from the border)
+  int silhouette_threshold = 0;      // |I - background| above this is foreground (before the 3x3 majority)
+  int edge_low = 0, edge_high = 0;   // hysteresis thresholds on `magnitude` used this frame
   float max_distance = 32.f;
 
   void allocate(int w, int h) {
@@ -37,12 +45,14 @@ struct EdgeMaps {
     smooth.assign(n, 0);
     gx.assign(n, 0);
     gy.assign(n, 0);
+    magnitude.assign(n, 0);
     edge.assign(n, 0);
     silhouette.assign(n, 0);
     distance.assign(n, max_distance);
     nearest.assign(n, -1);
     roi = PixelBox{};
     silhouette_box = PixelBox{};
+    distance_box = PixelBox{};
   }
   std::size_t index(int x, int y) const noexcept { return static_cast<std::size_t>(y) * width + x; }
 };

@@ -1,0 +1,103 @@
+// handcap compare: the three articulation samplers of the paper's section 6.2
+// (random search 5000, CONDENSATION 3000, the manifold method) on one
+// sequence, side by side: accuracy figures and milliseconds per frame.
+#include <cstdio>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "apps/handcap/command.hpp"
+#include "apps/handcap/tracker_options.hpp"
+#include "engine/eval/accuracy.hpp"
+#include "engine/io/pose_csv.hpp"
+#include "platform/errors.hpp"
+#include "platform/terminal/progress.hpp"
+
+namespace handcap::app {
+namespace {
+
+struct CompareArgs {
+  std::string sequence, out_dir;
+  TrackerCliOptions tracker;
+  bool json = false;
+};
+
+struct MethodRun {
+  std::string name;
+  int particles = 0;
+  AccuracyReport accuracy;
+  TrackSummary summary;
+};
+
+int run_compare(CompareArgs& a) {
+  std::vector<MethodRun> runs;
+  const std::string dir = a.out_dir.empty() ? (std::filesystem::temp_directory_path() / "handcap-compare").string()
+                                            : a.out_dir;
+  std::filesystem::create_directories(dir);
+  for (const char* method : {"random", "condensation", "manifold"}) {
+    TrackerCliOptions cli = a.tracker;
+    cli.method = method;
+    cli.particles = 0;  // each method at its paper (or default) sample count
+    TrackOptions opts;
+    cli.apply(opts);
+    TrackInput in = open_track_input(a.sequence, "", "");
+    if (in.truth_path.empty()) throw InputError(a.sequence + ": the sequence has no ground truth to compare against");
+    const std::string out = (std::filesystem::path(dir) / (std::string(method) + ".csv")).string();
+    ResultWriter writer;
+    writer.open(out, "", in.model, in.info.width, in.info.height, in.info.fps);
+    platform::Progress progress(fmt::format("compare {} ({} samples)", method, opts.params.filter.particles),
+                                in.info.frame_count > 0 ? in.info.frame_count : 0);
+    opts.progress = [&](long long done, long long) { progress.update(done); };
+    MethodRun run;
+    run.name = method;
+    run.particles = opts.params.filter.particles;
+    run.summary = track_sequential(in, a.tracker.space(), opts, writer);
+    progress.finish();
+    if (!writer.close()) throw OutputError(out + ": write failed");
+    run.accuracy = evaluate_accuracy(in.model, read_pose_csv(in.truth_path), read_pose_csv(out));
+    runs.push_back(run);
+  }
+  if (a.json) {
+    nlohmann::ordered_json j = nlohmann::ordered_json::array();
+    for (const auto& r : runs)
+      j.push_back({{"method", r.name},
+                   {"particles", r.particles},
+                   {"ms_per_frame", r.summary.track_ms_mean},
+                   {"accuracy", nlohmann::ordered_json::parse(accuracy_json(r.accuracy))}});
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::string t = fmt::format("{:<28}", "method (samples)");
+  for (const auto& r : runs) t += fmt::format(" {:>18}", fmt::format("{} ({})", r.name, r.particles));
+  t += "\n";
+  auto row = [&](std::string_view name, auto value) {
+    t += fmt::format("{:<28}", name);
+    for (const auto& r : runs) t += fmt::format(" {:>18.2f}", value(r));
+    t += "\n";
+  };
+  for (size_t k = 0; k < 6; ++k)
+    row(runs[0].accuracy.paper_six()[k].name, [k](const MethodRun& r) { return r.accuracy.paper_six()[k].value; });
+  row("3-D rotation (deg)", [](const MethodRun& r) { return r.accuracy.rotation3d; });
+  row("21 keypoints (px)", [](const MethodRun& r) { return r.accuracy.keypoints; });
+  row("all joints, mean (deg)", [](const MethodRun& r) { return r.accuracy.joints_mean; });
+  row("ms per frame", [](const MethodRun& r) { return r.summary.track_ms_mean; });
+  std::fputs(t.c_str(), stdout);
+  return 0;
+}
+
+const RegisterCommand reg(
+    "compare", "Compare random search (5000), CONDENSATION (3000) and the manifold method on a sequence",
+    [](CLI::App& sub) -> RunFn {
+      auto a = std::make_shared<CompareArgs>();
+      sub.add_option("SEQ_DIR", a->sequence, "Sequence folder with ground truth")->required();
+      sub.add_option("--out-dir", a->out_dir, "Keep each method's pose CSV here");
+      sub.add_flag("--json", a->json, "Print JSON instead of the table");
+      a->tracker.add_to(sub);
+      return [a] { return run_compare(*a); };
+    },
+    45);
+
+}  // namespace
+}  // namespace handcap::app

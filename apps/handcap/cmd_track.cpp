@@ -1,0 +1,61 @@
+// handcap track: capture hand motion from a sequence folder or any source.
+#include <spdlog/spdlog.h>
+
+#include "apps/handcap/command.hpp"
+#include "apps/handcap/tracker_options.hpp"
+#include "engine/space/configuration_space.hpp"
+#include "engine/tracker/track_loop.hpp"
+#include "platform/errors.hpp"
+#include "platform/terminal/progress.hpp"
+
+namespace handcap::app {
+namespace {
+
+struct TrackArgs {
+  std::string input, source, hand, init, out = "-", overlay, pose_from;
+  TrackerCliOptions tracker;
+  bool sequential = true;
+};
+
+int run_track(TrackArgs& a) {
+  const std::string input = a.source.empty() ? a.input : a.source;
+  if (input.empty()) throw CLI::ValidationError("SEQ_DIR", "give a sequence folder or --source SPEC");
+  TrackInput in = open_track_input(input, a.hand, a.init);
+  TrackOptions opts;
+  a.tracker.apply(opts);
+  std::vector<PoseRecord> given;
+  if (!a.pose_from.empty()) {
+    given = read_pose_csv(a.pose_from);
+    opts.given_poses = &given;
+  }
+  ResultWriter writer;
+  writer.open(a.out, a.overlay, in.model, in.info.width, in.info.height, in.info.fps);
+  platform::Progress progress("track", in.info.frame_count > 0 ? in.info.frame_count : 0);
+  opts.progress = [&](long long done, long long) { progress.update(done); };
+  const TrackSummary s = track_sequential(in, a.tracker.space(), opts, writer);
+  progress.finish();
+  const bool closed = writer.close();
+  spdlog::info("{} frames: {} ok, {} lost, {} no hand, {} bad; {:.2f} ms per frame (max {:.2f}), {:.1f} s", s.frames,
+               s.ok, s.lost, s.no_hand, s.bad, s.track_ms_mean, s.track_ms_max, s.wall_seconds);
+  if (!s.output_ok || !closed) throw OutputError(a.out + ": write failed");
+  return s.interrupted ? exit_code::kInterrupted : exit_code::kOk;
+}
+
+const RegisterCommand reg(
+    "track", "Track hand pose and finger joint angles through a sequence or a camera",
+    [](CLI::App& sub) -> RunFn {
+      auto a = std::make_shared<TrackArgs>();
+      sub.add_option("SEQ_DIR", a->input, "Sequence folder (sequence.json)");
+      sub.add_option("--source", a->source, "Source spec instead: dir:PATTERN, file:VIDEO, v4l2:/dev/videoN, libcamera[:ID]");
+      sub.add_option("--hand", a->hand, "hand.json (default: the sequence's, else the built-in model)");
+      sub.add_option("--init", a->init, "Initial state CSV (default: the sequence's init.csv; 'auto': automatic)");
+      sub.add_option("--out", a->out, "Pose CSV to write, - for stdout")->capture_default_str();
+      sub.add_option("--overlay", a->overlay, "Write the model drawn over the frames to this video (.mp4)");
+      sub.add_option("--pose-from", a->pose_from, "Take the global pose of each frame from this pose CSV (articulation only)");
+      a->tracker.add_to(sub);
+      return [a] { return run_track(*a); };
+    },
+    20);
+
+}  // namespace
+}  // namespace handcap::app

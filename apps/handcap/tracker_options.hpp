@@ -1,0 +1,67 @@
+// Tracker settings on the command line, shared by track, compare and bench.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "engine/tracker/track_loop.hpp"
+#include "engine/space/configuration_space.hpp"
+#include "engine/tracker/tracker_params.hpp"
+
+namespace handcap::app {
+
+struct TrackerCliOptions {
+  std::string method = "manifold";
+  int particles = 0;  // 0: the method's default
+  int threads = 2;
+  uint64_t seed = 1;
+  int iterations = 2;
+  bool no_refine = false;
+  std::vector<std::string> params;
+  std::string space_path;
+
+  void add_to(CLI::App& sub) {
+    sub.add_option("--method", method, "Articulation sampler: manifold (the paper's), condensation, random")
+        ->capture_default_str()->check(CLI::IsMember({"manifold", "condensation", "random"}));
+    sub.add_option("--particles", particles, "Samples per frame (default: manifold 150, condensation 3000, random 5000)")
+        ->check(CLI::Range(1, 100000));
+    sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, 256));
+    sub.add_option("--seed", seed, "Random seed (same seed, same output, any thread count)")->capture_default_str();
+    sub.add_option("--iterations", iterations, "Divide-and-conquer passes per frame")->capture_default_str()->check(CLI::Range(1, 8));
+    sub.add_flag("--no-refine", no_refine, "Skip the joint-space refinement (the paper's method alone)");
+    sub.add_option("--space", space_path, "Configuration space (space.json from learn-space; default: the shipped one)");
+    sub.add_option("--param", params, "Set a tracker parameter NAME=VALUE (repeatable; `handcap params` lists them)");
+  }
+
+  // Default sample counts: the paper's baselines use 5000 (random) and 3000 (CONDENSATION).
+  static int default_particles(ArticulationMethod m) {
+    switch (m) {
+      case ArticulationMethod::kManifold: return 150;
+      case ArticulationMethod::kCondensation: return 3000;
+      case ArticulationMethod::kRandomSearch: return 5000;
+    }
+    return 150;
+  }
+
+  // The configuration space to track in (loaded once per run).
+  const space::ConfigurationSpace& space() {
+    if (space_path.empty()) return space::default_space();
+    if (!loaded_space) loaded_space = std::make_shared<space::ConfigurationSpace>(space::read_space_json(space_path));
+    return *loaded_space;
+  }
+  std::shared_ptr<space::ConfigurationSpace> loaded_space;  // shared by copies
+
+  void apply(TrackOptions& o) const {
+    parse_method(method, o.params.filter.method);
+    o.params.filter.particles = particles > 0 ? particles : default_particles(o.params.filter.method);
+    o.params.filter.seed = seed;
+    o.params.iterations = iterations;
+    o.params.refine.enabled = !no_refine;
+    o.threads = threads;
+    for (const auto& p : params) apply_tracker_param(o.params, p);
+  }
+};
+
+}  // namespace handcap::app

@@ -1,0 +1,386 @@
+#include "engine/filter/articulation_filter.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Cholesky>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "kernels/random/counter_rng.hpp"
+
+namespace handcap {
+
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093454836;
+constexpr uint64_t kResampleStream = 0xffffffffull;
+
+double log_sum_exp(double a, double b) {
+  const double m = std::max(a, b);
+  if (!std::isfinite(m)) return m;
+  return m + std::log(std::exp(a - m) + std::exp(b - m));
+}
+
+}  // namespace
+
+const char* method_name(ArticulationMethod m) noexcept {
+  switch (m) {
+    case ArticulationMethod::kManifold: return "manifold";
+    case ArticulationMethod::kCondensation: return "condensation";
+    case ArticulationMethod::kRandomSearch: return "random";
+  }
+  return "?";
+}
+
+bool parse_method(const std::string& text, ArticulationMethod& out) noexcept {
+  if (text == "manifold") out = ArticulationMethod::kManifold;
+  else if (text == "condensation") out = ArticulationMethod::kCondensation;
+  else if (text == "random") out = ArticulationMethod::kRandomSearch;
+  else return false;
+  return true;
+}
+
+void ArticulationFilter::configure(const space::ConfigurationSpace& space, const HandModel& model,
+                                   const FilterParams& params, HandLikelihood* likelihood, tbb::task_arena* arena) {
+  space_ = &space;
+  model_ = &model;
+  likelihood_ = likelihood;
+  arena_ = arena;
+  params_ = params;
+  left_hand_ = is_left_hand(model);
+  n_ = std::clamp(params.particles, 1, 1'000'000);
+  dim_ = space.dim();
+  const size_t n = static_cast<size_t>(n_), nd = n * static_cast<size_t>(dim_);
+  x_.assign(nd, 0.0);
+  prev_x_.assign(nd, 0.0);
+  s_.assign(n, 0.0);
+  manifold_.assign(n, -1);
+  for (auto* v : {&log_like_, &log_f_, &log_g_, &log_w_, &weight_, &prev_weight_, &cumulative_}) v->assign(n, 0.0);
+  ancestors_.assign(n, 0);
+  std_.resize(dim_);
+  for (int d = 0; d < dim_; ++d) std_[d] = std::sqrt(std::max(1e-12, space.variances()[d]));
+  prior_mean_ = space::ConfigVector::Zero(dim_);
+  prior_chol_ = ConfigMatrix::Identity(dim_, dim_);
+  estimate_.x = space::ConfigVector::Zero(dim_);
+}
+
+JointAngles ArticulationFilter::joints_of(const space::ConfigVector& x) const noexcept {
+  JointAngles j = space_->to_joints(x);
+  if (left_hand_) j = mirrored_joints(j);
+  for (int k = 0; k < kJoints; ++k) j[k] += residual_[k];
+  return clamp_to_limits(*model_, j);
+}
+
+space::ConfigVector ArticulationFilter::particle(int n) const noexcept {
+  space::ConfigVector x(dim_);
+  for (int d = 0; d < dim_; ++d) x[d] = x_[static_cast<size_t>(d) * n_ + n];
+  return x;
+}
+
+void ArticulationFilter::reset(const JointAngles& joints) noexcept {
+  residual_.fill(0.0);
+  set_refined(joints);
+  for (int i = 0; i < n_; ++i)
+    for (int d = 0; d < dim_; ++d) {
+      x_[static_cast<size_t>(d) * n_ + i] = estimate_.x[d];
+      prev_x_[static_cast<size_t>(d) * n_ + i] = estimate_.x[d];
+    }
+  std::fill(weight_.begin(), weight_.end(), 1.0 / n_);
+  std::fill(prev_weight_.begin(), prev_weight_.end(), 1.0 / n_);
+  // Prior: the start configuration with the dynamics spread only.
+  prior_mean_ = estimate_.x;
+  prior_chol_ = ConfigMatrix::Zero(dim_, dim_);
+  double log_det = 0.0;
+  for (int d = 0; d < dim_; ++d) {
+    prior_chol_(d, d) = params_.dynamics_scale * std_[d];
+    log_det += std::log(prior_chol_(d, d));
+  }
+  prior_log_norm_ = -log_det - 0.5 * dim_ * kLog2Pi;
+}
+
+void ArticulationFilter::set_refined(const JointAngles& joints) noexcept {
+  const JointAngles right = left_hand_ ? mirrored_joints(joints) : joints;
+  estimate_.x = space_->from_joints(right);
+  JointAngles recon = space_->to_joints(estimate_.x);
+  if (left_hand_) recon = mirrored_joints(recon);
+  for (int k = 0; k < kJoints; ++k) residual_[k] = joints[k] - recon[k];
+  estimate_.joints = clamp_to_limits(*model_, joints);
+  prior_mean_ = estimate_.x;
+}
+
+double ArticulationFilter::log_prior_f(const double* x) const noexcept {
+  space::ConfigVector diff(dim_);
+  for (int d = 0; d < dim_; ++d) diff[d] = x[d] - prior_mean_[d];
+  const space::ConfigVector z = prior_chol_.triangularView<Eigen::Lower>().solve(diff);
+  return prior_log_norm_ - 0.5 * z.squaredNorm();
+}
+
+FilterStatus ArticulationFilter::step(const Pose& pose, uint64_t frame, int iteration) noexcept {
+  propose_and_weigh(pose, frame, iteration);
+  return estimate_and_resample(frame, iteration);
+}
+
+void ArticulationFilter::propose_and_weigh(const Pose& pose, uint64_t frame, int iteration) noexcept {
+  // Cumulative weights of the previous posterior set (ancestor draws).
+  double acc = 0.0;
+  for (int i = 0; i < n_; ++i) {
+    acc += prev_weight_[static_cast<size_t>(i)];
+    cumulative_[static_cast<size_t>(i)] = acc;
+  }
+  propose(frame, iteration);
+  weigh(pose);
+}
+
+FilterStatus ArticulationFilter::estimate_and_resample(uint64_t frame, int iteration) noexcept {
+  const FilterStatus status = normalise_and_estimate();
+  if (status == FilterStatus::kOk) {
+    update_prior();
+    resample(frame, iteration);
+  }
+  return status;
+}
+
+FilterStatus ArticulationFilter::reweight(const Pose& pose) noexcept {
+  weigh(pose);
+  const FilterStatus status = normalise_and_estimate();
+  if (status == FilterStatus::kOk) update_prior();
+  return status;
+}
+
+void ArticulationFilter::propose(uint64_t frame, int iteration) noexcept {
+  const space::ConfigurationSpace& sp = *space_;
+  const ArticulationMethod method = params_.method;
+  const space::ManifoldPoint centre = sp.nearest_manifold(estimate_.x);
+  estimate_.manifold = centre.manifold;
+  estimate_.s = centre.s;
+  // At a basis state b_k: samples pick any manifold starting at b_k (section 4.1).
+  int basis_k = -1;
+  if (centre.manifold >= 0) {
+    if (centre.s >= 1.0 - params_.basis_radius) basis_k = centre.i;
+    else if (centre.s <= params_.basis_radius) basis_k = centre.j;
+  }
+  const double sigma_s = std::max(1e-6, params_.sigma_s);
+  const double alpha = std::clamp(params_.prior_fraction, 0.0, 1.0);
+  const double log_alpha = std::log(std::max(alpha, 1e-300)), log_1ma = std::log(std::max(1.0 - alpha, 1e-300));
+  // log of the normalising constant of the manifold density (eq. in 4.1):
+  // 1 / (sigma |Sigma|^1/2), Sigma = walk^2 diag(variances).
+  double log_walk_det = 0.0;
+  for (int d = 0; d < dim_; ++d) log_walk_det += std::log(params_.walk_scale * std_[d]);
+  const double log_man_norm = -std::log(sigma_s) - log_walk_det - 0.5 * (dim_ + 1) * kLog2Pi;
+
+  auto manifold_log_density = [&](const double* x, int m, double s_centre, double s_draw, bool use_drawn) {
+    const auto& pair = sp.manifolds()[static_cast<size_t>(m)];
+    const auto& bi = sp.basis()[static_cast<size_t>(pair.first)].x;
+    const auto& bj = sp.basis()[static_cast<size_t>(pair.second)].x;
+    double s = s_draw;
+    if (!use_drawn) {
+      // Projection parameter of x on the line through b_j (s=0) and b_i (s=1).
+      double num = 0.0, den = 0.0;
+      for (int d = 0; d < dim_; ++d) {
+        const double e = bi[d] - bj[d];
+        num += (x[d] - bj[d]) * e;
+        den += e * e;
+      }
+      s = den > 0 ? num / den : 0.0;
+    }
+    double q = 0.0;
+    for (int d = 0; d < dim_; ++d) {
+      const double r = (x[d] - (s * bi[d] + (1.0 - s) * bj[d])) / (params_.walk_scale * std_[d]);
+      q += r * r;
+    }
+    const double ds = (s - s_centre) / sigma_s;
+    return log_man_norm - 0.5 * (ds * ds + q);
+  };
+
+  const std::vector<int>* from_k = basis_k >= 0 ? &sp.manifolds_from(basis_k) : nullptr;
+  auto s_start = [&](int m) {
+    // s of b_k on manifold m: 1 when b_k is its b_i, 0 when it is its b_j.
+    return sp.manifolds()[static_cast<size_t>(m)].first == basis_k ? 1.0 : 0.0;
+  };
+
+  auto body = [&](int i) {
+    kernels::CounterRng rng(kernels::stream_key(params_.seed, frame, static_cast<uint64_t>(iteration),
+                                                static_cast<uint64_t>(i)));
+    double x[space::kMaxDim];
+    const size_t n = static_cast<size_t>(n_);
+    if (method == ArticulationMethod::kRandomSearch) {
+      for (int d = 0; d < dim_; ++d) x[d] = estimate_.x[d] + params_.random_search_scale * std_[d] * rng.normal();
+      manifold_[i] = -1;
+      log_f_[i] = log_g_[i] = 0.0;
+    } else if (method == ArticulationMethod::kCondensation || centre.manifold < 0 || rng.uniform() < alpha) {
+      // From the previous posterior: ancestor by its weight, then the dynamics random walk.
+      // (CONDENSATION's previous set is already resampled: particle i continues its own ancestor.)
+      int anc = i;
+      if (method != ArticulationMethod::kCondensation) {
+        const double u = rng.uniform() * cumulative_[n - 1];
+        anc = static_cast<int>(std::lower_bound(cumulative_.begin(), cumulative_.end(), u) - cumulative_.begin());
+        anc = std::min(anc, n_ - 1);
+      }
+      for (int d = 0; d < dim_; ++d)
+        x[d] = prev_x_[static_cast<size_t>(d) * n + anc] + params_.dynamics_scale * std_[d] * rng.normal();
+      manifold_[i] = -1;
+      s_[i] = 0.0;
+    } else {
+      // Manifold sample, eqs. 4-6.
+      int m = centre.manifold;
+      double sc = centre.s;
+      if (from_k && !from_k->empty()) {
+        m = (*from_k)[rng.below(static_cast<uint32_t>(from_k->size()))];
+        sc = s_start(m);
+      }
+      const double s = sc + sigma_s * rng.normal();
+      const auto& pair = sp.manifolds()[static_cast<size_t>(m)];
+      const auto& bi = sp.basis()[static_cast<size_t>(pair.first)].x;
+      const auto& bj = sp.basis()[static_cast<size_t>(pair.second)].x;
+      for (int d = 0; d < dim_; ++d)
+        x[d] = s * bi[d] + (1.0 - s) * bj[d] + params_.walk_scale * std_[d] * rng.normal();
+      manifold_[i] = m;
+      s_[i] = s;
+    }
+    for (int d = 0; d < dim_; ++d) x_[static_cast<size_t>(d) * n + i] = x[d];
+    if (method == ArticulationMethod::kManifold) {
+      // Importance density g: the mixture actually sampled (manifold part as the
+      // paper's g of eq. 7, prior part approximated by f), and the prior f.
+      log_f_[i] = log_prior_f(x);
+      double log_man;
+      if (centre.manifold < 0) {
+        log_man = -std::numeric_limits<double>::infinity();
+      } else if (manifold_[i] >= 0) {
+        log_man = manifold_log_density(x, manifold_[i], from_k ? s_start(manifold_[i]) : centre.s, s_[i], true);
+      } else if (from_k && !from_k->empty()) {
+        log_man = -std::numeric_limits<double>::infinity();
+        for (int m : *from_k) log_man = std::max(log_man, manifold_log_density(x, m, s_start(m), 0.0, false));
+      } else {
+        log_man = manifold_log_density(x, centre.manifold, centre.s, 0.0, false);
+      }
+      log_g_[i] = log_sum_exp(log_alpha + log_f_[i], log_1ma + log_man);
+    } else if (method == ArticulationMethod::kCondensation) {
+      log_f_[i] = log_g_[i] = 0.0;  // g = f: the weights are the likelihoods
+    }
+  };
+
+  if (arena_) {
+    arena_->execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, n_, 16), [&](const tbb::blocked_range<int>& r) {
+        for (int i = r.begin(); i < r.end(); ++i) body(i);
+      });
+    });
+  } else {
+    for (int i = 0; i < n_; ++i) body(i);
+  }
+}
+
+void ArticulationFilter::weigh(const Pose& pose) noexcept {
+  const double inv_t = 1.0 / std::max(1e-9, likelihood_->params().temperature);
+  auto block = [&](const tbb::blocked_range<int>& r) {
+    const int slot = arena_ ? std::max(0, tbb::this_task_arena::current_thread_index()) : 0;
+    space::ConfigVector x(dim_);
+    for (int i = r.begin(); i < r.end(); ++i) {
+      for (int d = 0; d < dim_; ++d) x[d] = x_[static_cast<size_t>(d) * n_ + i];
+      const LikelihoodTerms t = likelihood_->evaluate(pose, joints_of(x), slot);
+      log_like_[static_cast<size_t>(i)] = t.total * inv_t;
+    }
+  };
+  if (arena_) {
+    arena_->execute([&] { tbb::parallel_for(tbb::blocked_range<int>(0, n_, 8), block); });
+  } else {
+    block(tbb::blocked_range<int>(0, n_));
+  }
+}
+
+FilterStatus ArticulationFilter::normalise_and_estimate() noexcept {
+  double best = -std::numeric_limits<double>::infinity();
+  int best_i = -1;
+  double max_lw = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n_; ++i) {
+    const size_t k = static_cast<size_t>(i);
+    log_w_[k] = log_like_[k] + log_f_[k] - log_g_[k];
+    if (!std::isfinite(log_w_[k])) log_w_[k] = -std::numeric_limits<double>::infinity();
+    if (log_w_[k] > max_lw) max_lw = log_w_[k];
+    if (std::isfinite(log_like_[k]) && log_like_[k] > best) {
+      best = log_like_[k];
+      best_i = i;
+    }
+  }
+  if (!std::isfinite(max_lw) || best_i < 0) return FilterStatus::kCollapsed;
+  double sum = 0.0;
+  for (int i = 0; i < n_; ++i) sum += (weight_[static_cast<size_t>(i)] = std::exp(log_w_[static_cast<size_t>(i)] - max_lw));
+  double sum2 = 0.0;
+  for (auto& w : weight_) {
+    w /= sum;
+    sum2 += w * w;
+  }
+  estimate_.ess = 1.0 / sum2;
+  estimate_.log_likelihood = best * likelihood_->params().temperature;
+  space::ConfigVector x = space::ConfigVector::Zero(dim_);
+  if (params_.method == ArticulationMethod::kRandomSearch) {
+    x = particle(best_i);
+  } else {
+    for (int d = 0; d < dim_; ++d) {
+      double m = 0.0;
+      const double* col = x_.data() + static_cast<size_t>(d) * n_;
+      for (int i = 0; i < n_; ++i) m += weight_[static_cast<size_t>(i)] * col[i];
+      x[d] = m;
+    }
+  }
+  estimate_.x = x;
+  estimate_.joints = joints_of(x);
+  return FilterStatus::kOk;
+}
+
+void ArticulationFilter::update_prior() noexcept {
+  // f for the next frame: N(mu, C + Q), mu the estimate, C the weighted
+  // covariance of the particles, Q the dynamics (moment matching of the
+  // propagated posterior).
+  ConfigMatrix cov = ConfigMatrix::Zero(dim_, dim_);
+  if (params_.method != ArticulationMethod::kRandomSearch) {
+    for (int a = 0; a < dim_; ++a)
+      for (int b = 0; b <= a; ++b) {
+        const double* xa = x_.data() + static_cast<size_t>(a) * n_;
+        const double* xb = x_.data() + static_cast<size_t>(b) * n_;
+        double c = 0.0;
+        for (int i = 0; i < n_; ++i)
+          c += weight_[static_cast<size_t>(i)] * (xa[i] - estimate_.x[a]) * (xb[i] - estimate_.x[b]);
+        cov(a, b) = cov(b, a) = c;
+      }
+  }
+  for (int d = 0; d < dim_; ++d) cov(d, d) += params_.dynamics_scale * params_.dynamics_scale * std_[d] * std_[d];
+  Eigen::LLT<ConfigMatrix> llt(cov);
+  if (llt.info() != Eigen::Success) return;  // keep the previous prior
+  prior_chol_ = llt.matrixL();
+  double log_det = 0.0;
+  for (int d = 0; d < dim_; ++d) log_det += std::log(prior_chol_(d, d));
+  prior_log_norm_ = -log_det - 0.5 * dim_ * kLog2Pi;
+  prior_mean_ = estimate_.x;
+}
+
+void ArticulationFilter::resample(uint64_t frame, int iteration) noexcept {
+  const size_t n = static_cast<size_t>(n_);
+  const bool always = params_.method == ArticulationMethod::kCondensation;
+  if (!always && estimate_.ess >= params_.resample_ess * n_) {
+    prev_x_ = x_;  // same size: copies into the existing storage
+    prev_weight_ = weight_;
+    return;
+  }
+  // Systematic resampling: one uniform offset, N evenly spaced pointers.
+  kernels::CounterRng rng(kernels::stream_key(params_.seed, frame, static_cast<uint64_t>(iteration), kResampleStream));
+  const double step = 1.0 / n_;
+  double u = rng.uniform() * step;
+  double c = weight_[0];
+  size_t j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    while (u > c && j + 1 < n) c += weight_[++j];
+    ancestors_[i] = static_cast<int32_t>(j);
+    u += step;
+  }
+  for (int d = 0; d < dim_; ++d) {
+    const double* src = x_.data() + static_cast<size_t>(d) * n;
+    double* dst = prev_x_.data() + static_cast<size_t>(d) * n;
+    for (size_t i = 0; i < n; ++i) dst[i] = src[ancestors_[i]];
+  }
+  std::fill(prev_weight_.begin(), prev_weight_.end(), step);
+}
+
+}  // namespace handcap

@@ -1,0 +1,254 @@
+#include "engine/filter/hand_likelihood.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/model/hand_raster.hpp"
+
+namespace handcap {
+
+namespace {
+constexpr int kPrimitives = kPatches + 1;  // palm + patches
+}
+
+void HandLikelihood::configure(const HandModel& model, int width, int height, const LikelihoodParams& params,
+                               int slots) {
+  model_ = model;
+  params_ = params;
+  params_.edge.half_length = std::clamp(params_.edge.half_length, 1, kernels::kEdgeSearchMaxHalfLength);
+  params_.raster_scale = std::clamp(params_.raster_scale, 1, 8);
+  params_.points_per_lateral = std::clamp(params_.points_per_lateral, 1, 16);
+  params_.points_per_tip = std::clamp(params_.points_per_tip, 0, 8);
+  params_.points_per_joint = std::clamp(params_.points_per_joint, 0, 8);
+  width_ = width;
+  height_ = height;
+  low_w_ = (width + params_.raster_scale - 1) / params_.raster_scale;
+  low_h_ = (height + params_.raster_scale - 1) / params_.raster_scale;
+  palm3_.clear();
+  for (const auto& p : model.palm_polygon) palm3_.emplace_back(p.x(), p.y(), 0.0);
+  taps_.assign(2 * kernels::kEdgeSearchMaxHalfLength + 1, 0.f);
+  kernels::edge_search_tap_weights(params_.edge, taps_.data());
+  edge_map_.allocate(width, height, params_.edge.half_length + 2);
+  low_silhouette_.assign(static_cast<size_t>(low_w_) * low_h_, 0);
+  edge_box_ = low_box_ = kernels::PixelBox{};
+  const int max_points =
+      kPatches * 2 * params_.points_per_lateral + kFingers * (params_.points_per_tip + 2 * params_.points_per_joint);
+  scratch_.resize(static_cast<size_t>(std::max(1, slots)));
+  for (auto& s : scratch_) {
+    s.raster.configure(low_w_, low_h_);
+    s.points.reserve(max_points);
+    s.xs.assign(std::max<size_t>(palm3_.size(), 4), 0.f);
+    s.ys.assign(s.xs.size(), 0.f);
+  }
+}
+
+void HandLikelihood::prepare_frame(const kernels::EdgeMaps& maps) noexcept {
+  // Edge strengths: 1 at edge pixels of this frame's region of interest.
+  if (!edge_box_.empty()) edge_map_.clear_box(edge_box_.x0, edge_box_.y0, edge_box_.x1, edge_box_.y1);
+  edge_box_ = maps.roi;
+  if (!edge_box_.empty() && maps.width == width_ && maps.height == height_) {
+    for (int y = edge_box_.y0; y <= edge_box_.y1; ++y) {
+      float* out = edge_map_.row(y);
+      const uint8_t* in = maps.edge.data() + maps.index(0, y);
+      for (int x = edge_box_.x0; x <= edge_box_.x1; ++x) out[x] = in[x] ? 1.0f : 0.0f;
+    }
+  } else {
+    edge_box_ = kernels::PixelBox{};
+  }
+  // Silhouette at the raster's resolution: a low-resolution pixel is inside
+  // when at least half of the image pixels it covers are.
+  const int S = params_.raster_scale;
+  if (!low_box_.empty())
+    for (int y = low_box_.y0; y <= low_box_.y1; ++y)
+      std::fill_n(low_silhouette_.begin() + static_cast<size_t>(y) * low_w_ + low_box_.x0, low_box_.x1 - low_box_.x0 + 1, 0);
+  image_area_ = 0;
+  low_box_ = kernels::PixelBox{};
+  const kernels::PixelBox& sb = maps.silhouette_box;
+  if (sb.empty() || maps.width != width_ || maps.height != height_) return;
+  low_box_ = {sb.x0 / S, sb.y0 / S, std::min(low_w_ - 1, sb.x1 / S), std::min(low_h_ - 1, sb.y1 / S)};
+  const int half = (S * S + 1) / 2;
+  for (int ly = low_box_.y0; ly <= low_box_.y1; ++ly) {
+    uint8_t* out = low_silhouette_.data() + static_cast<size_t>(ly) * low_w_;
+    for (int lx = low_box_.x0; lx <= low_box_.x1; ++lx) {
+      int on = 0;
+      for (int dy = 0; dy < S; ++dy) {
+        const int y = ly * S + dy;
+        if (y >= height_) break;
+        const uint8_t* in = maps.silhouette.data() + maps.index(0, y);
+        for (int dx = 0; dx < S; ++dx) {
+          const int x = lx * S + dx;
+          if (x < width_) on += in[x] != 0;
+        }
+      }
+      out[lx] = on >= half;
+      image_area_ += on >= half;
+    }
+  }
+}
+
+void HandLikelihood::rasterize(const Pose& pose, Scratch& s) noexcept {
+  const double inv = 1.0 / params_.raster_scale;
+  auto to_raster = [&](const Eigen::Vector2d& img, float& rx, float& ry) {
+    rx = static_cast<float>((img.x() + 0.5) * inv - 0.5);
+    ry = static_cast<float>((img.y() + 0.5) * inv - 0.5);
+  };
+  // Depth of each primitive (mean over its corners) for painter's order.
+  std::array<double, kPrimitives> key{};
+  std::array<int, kPrimitives> order{};
+  double palm_depth = 0.0;
+  for (const auto& p : palm3_) palm_depth += depth(pose, p);
+  key[0] = palm_depth / static_cast<double>(std::max<size_t>(1, palm3_.size()));
+  for (int p = 0; p < kPatches; ++p) {
+    const PatchGeometry& g = s.geometry.patches[p];
+    double z = 0.0;
+    for (int c = 0; c < 4; ++c) {
+      s.quads[p][c] = project(pose, g.corners[c]);
+      z += depth(pose, g.corners[c]);
+    }
+    key[p + 1] = 0.25 * z;
+  }
+  for (int i = 0; i < kPrimitives; ++i) order[i] = i;
+  // Far to near (larger depth is farther); insertion sort of 16 keys, stable.
+  for (int i = 1; i < kPrimitives; ++i) {
+    const int v = order[i];
+    int j = i - 1;
+    while (j >= 0 && key[order[j]] < key[v]) {
+      order[j + 1] = order[j];
+      --j;
+    }
+    order[j + 1] = v;
+  }
+  s.raster.clear();
+  for (int i = 0; i < kPrimitives; ++i) {
+    const int prim = order[i];
+    if (prim == 0) {
+      for (size_t k = 0; k < palm3_.size(); ++k) to_raster(project(pose, palm3_[k]), s.xs[k], s.ys[k]);
+      s.raster.fill(s.xs.data(), s.ys.data(), static_cast<int>(palm3_.size()), kPalmLabel);
+    } else {
+      const int p = prim - 1;
+      for (int c = 0; c < 4; ++c) to_raster(s.quads[p][c], s.xs[c], s.ys[c]);
+      s.raster.fill(s.xs.data(), s.ys.data(), 4, patch_label(p));
+    }
+  }
+}
+
+void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                                        const Eigen::Vector2d& inward, uint8_t label, int count) noexcept {
+  const Eigen::Vector2d ab = b - a;
+  const double len = ab.norm();
+  auto& pts = s.points;
+  const Eigen::Vector2d dir = len > 1e-9 ? Eigen::Vector2d(ab / len) : Eigen::Vector2d(1.0, 0.0);
+  const Eigen::Vector2d normal(-dir.y(), dir.x());
+  // Probe for the occlusion map: a little inside the patch, about one raster pixel.
+  const double in_norm = inward.norm();
+  const Eigen::Vector2d probe_step =
+      in_norm > 1e-9 ? Eigen::Vector2d(inward / in_norm * (0.9 * params_.raster_scale)) : Eigen::Vector2d::Zero();
+  const double inv = 1.0 / params_.raster_scale;
+  for (int i = 0; i < count; ++i) {
+    const int k = pts.count;
+    if (k >= pts.capacity()) return;
+    const Eigen::Vector2d q = a + ((i + 0.5) / count) * ab;
+    bool visible = len >= 2.0 && q.x() >= 0 && q.y() >= 0 && q.x() <= width_ - 1 && q.y() <= height_ - 1;
+    if (visible) {
+      const Eigen::Vector2d probe = q + probe_step;
+      const int rx = static_cast<int>(std::floor((probe.x() + 0.5) * inv));
+      const int ry = static_cast<int>(std::floor((probe.y() + 0.5) * inv));
+      visible = s.raster.at_clamped(rx, ry) == label;
+    }
+    if (visible) {
+      pts.x[k] = static_cast<int32_t>(std::lround(q.x() * kernels::kFixedOne));
+      pts.y[k] = static_cast<int32_t>(std::lround(q.y() * kernels::kFixedOne));
+      pts.nx[k] = static_cast<int32_t>(std::lround(normal.x() * kernels::kFixedOne));
+      pts.ny[k] = static_cast<int32_t>(std::lround(normal.y() * kernels::kFixedOne));
+      pts.visible[k] = 1.0f;
+    } else {
+      pts.x[k] = pts.y[k] = pts.nx[k] = pts.ny[k] = 0;
+      pts.visible[k] = 0.0f;
+    }
+    ++pts.count;
+  }
+}
+
+LikelihoodTerms HandLikelihood::evaluate(const Pose& pose, const JointAngles& joints, int slot,
+                                         uint32_t finger_mask) noexcept {
+  Scratch& s = scratch_[static_cast<size_t>(slot)];
+  forward_kinematics(model_, joints, s.geometry);
+  rasterize(pose, s);
+
+  LikelihoodTerms t;
+  // Silhouette terms.
+  s.raster.count(low_silhouette_.data(), t.model_area, t.overlap_area);
+  const int overlap = t.overlap_area;
+  const double sigma_a = std::max(1.0, params_.sigma_area_frac * image_area_);
+  const double da = static_cast<double>(image_area_ - t.model_area);
+  t.area = -da * da / (2.0 * sigma_a * sigma_a);
+  t.overlap = -params_.overlap_weight * static_cast<double>(image_area_ + t.model_area - 2 * overlap);
+
+  // Edge terms on the laterals (and fingertip ends) of the patches.
+  s.points.count = 0;
+  for (int f = 0; f < kFingers; ++f) {
+    if (!(finger_mask & (1u << f))) continue;
+    for (int k = 0; k < kPatchesPerFinger; ++k) {
+      const int p = patch_index(f, k);
+      const auto& q = s.quads[p];
+      const uint8_t label = patch_label(p);
+      add_segment_points(s, q[0], q[1], q[3] - q[0], label, params_.points_per_lateral);
+      add_segment_points(s, q[3], q[2], q[0] - q[3], label, params_.points_per_lateral);
+      if (k == kPatchesPerFinger - 1 && params_.points_per_tip > 0)
+        add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_tip);
+      else if (k < kPatchesPerFinger - 1 && params_.points_per_joint > 0)
+        add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_joint);
+    }
+  }
+  s.points.finish();
+  for (int i = 0; i < s.points.count; ++i) t.visible_points += s.points.visible[i] != 0.f;
+  t.edge = kernels::edge_log_likelihood(edge_map_.view(), s.points, taps_.data(), params_.edge.half_length,
+                                        params_.edge.clutter_gain, nullptr);
+  t.edge -= params_.point_cost * t.visible_points;
+  t.total = t.edge + t.area + t.overlap;
+  return t;
+}
+
+void HandLikelihood::find_fingertips(const Pose& pose, const JointAngles& joints, int slot,
+                                     std::array<Eigen::Vector2d, kFingers>& tips,
+                                     std::array<bool, kFingers>& found) noexcept {
+  Scratch& s = scratch_[static_cast<size_t>(slot)];
+  forward_kinematics(model_, joints, s.geometry);
+  rasterize(pose, s);
+  const kernels::PaddedEdgeMap map = edge_map_.view();
+  const int L = params_.edge.half_length;
+  const double inv = 1.0 / params_.raster_scale;
+  for (int f = 0; f < kFingers; ++f) {
+    const PatchGeometry& g = s.geometry.patches[patch_index(f, 2)];
+    const Eigen::Vector2d tip = project(pose, g.end);
+    const Eigen::Vector2d base = project(pose, g.start);
+    tips[f] = tip;
+    found[f] = false;
+    const Eigen::Vector2d axis = tip - base;
+    const double len = axis.norm();
+    if (len < 3.0) continue;  // distal patch seen end-on: no tip edge to find
+    const Eigen::Vector2d dir = axis / len;
+    const Eigen::Vector2d probe = tip - dir * (1.5 * params_.raster_scale);
+    if (s.raster.at_clamped(static_cast<int>(std::floor((probe.x() + 0.5) * inv)),
+                            static_cast<int>(std::floor((probe.y() + 0.5) * inv))) != patch_label(patch_index(f, 2)))
+      continue;  // the tip is hidden
+    int best = L + 1;
+    for (int d = 0; d <= L && best > L; ++d)
+      for (int sign : {1, -1}) {
+        const int dd = sign * d;
+        const int x = static_cast<int>(std::lround(tip.x() + dd * dir.x()));
+        const int y = static_cast<int>(std::lround(tip.y() + dd * dir.y()));
+        if (x < 0 || y < 0 || x >= width_ || y >= height_) continue;
+        if (map.data[(y + map.pad) * map.stride + x + map.pad] > 0.f) {
+          best = dd;
+          break;
+        }
+      }
+    if (best <= L) {
+      tips[f] = tip + best * dir;
+      found[f] = true;
+    }
+  }
+}
+
+}  // namespace handcap

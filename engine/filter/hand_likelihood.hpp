@@ -1,0 +1,115 @@
+// Observation model of the articulation filter (paper section 4.2):
+//
+//   log p(Z | X) = log p^a + sum_k log p^e_k                         (eq. 8)
+//
+// - p^e_k: K sample points on the laterals of the finger patches, each
+//   searched along its image normal for edge pixels with Poisson clutter and
+//   Gaussian localisation (kernels/likelihood/edge_search.hpp); a point hidden
+//   by a nearer patch (the occlusion map, here a painter's-order label raster
+//   of the hypothesis) is skipped.
+// - p^a = exp(-(A_I - A_M)^2 / (2 sigma_a^2)): image silhouette area against
+//   the projected model's area.
+// Beyond the paper (both can be switched off, see LikelihoodParams):
+// - sample points on each fingertip's end edge, which pin the finger's
+//   projected length (flexion of a finger pointing at the camera), and on
+//   the joint lines between patches (where shading changes), which tell
+//   apart postures with the same projected length;
+// - a silhouette overlap term -w_o * |A_I xor A_M| that compares the shapes,
+//   not only the areas.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "engine/model/kinematics.hpp"
+#include "engine/model/pose.hpp"
+#include "kernels/edges/edge_maps.hpp"
+#include "kernels/likelihood/edge_search.hpp"
+#include "kernels/raster/label_raster.hpp"
+
+namespace handcap {
+
+struct LikelihoodParams {
+  kernels::EdgeSearchParams edge{10, 2.0f, 20.0f};
+  int points_per_lateral = 4;     // K = 15 patches * 2 laterals * this (+ tips)
+  int points_per_tip = 2;         // 0 disables the fingertip end-edge points
+  int points_per_joint = 2;       // points on each patch's far end at a joint (PIP, DIP lines); 0: off
+  int raster_scale = 2;           // occlusion map / silhouette at 1/scale of the image
+  double sigma_area_frac = 0.15;  // sigma_a as a fraction of the image silhouette area
+  double overlap_weight = 0.4;    // nats per mismatched low-resolution pixel (0: paper only)
+  double temperature = 1.0;       // log-likelihoods are divided by this for weighting
+  // Cost in nats of each visible sample point: -log q, q the probability that
+  // the edge of a visible point goes undetected. The paper's factor
+  // 1 + C sum(...) is the likelihood ratio divided by q; with hidden points
+  // skipped, dropping the q makes hiding a finger's points a free way to
+  // avoid unmatched ones, and a hypothesis that folds a finger out of sight
+  // is then not penalised for the edges it fails to explain (q = 0.55 here).
+  double point_cost = 0.6;
+};
+
+struct LikelihoodTerms {
+  double edge = 0.0;     // sum_k log p^e_k
+  double area = 0.0;     // log p^a
+  double overlap = 0.0;  // silhouette overlap term (extension)
+  double total = 0.0;
+  int visible_points = 0;
+  int model_area = 0;    // low-resolution pixels
+  int overlap_area = 0;  // model pixels inside the image silhouette
+};
+
+inline constexpr uint32_t kAllFingers = 0x1f;
+
+class HandLikelihood {
+ public:
+  // Allocates every buffer: `slots` independent scratch sets (one per thread).
+  void configure(const HandModel& model, int width, int height, const LikelihoodParams& params, int slots);
+
+  // Per frame, before any evaluate(): copies the frame's edge map into the
+  // padded search map and downsamples the silhouette. No allocation.
+  void prepare_frame(const kernels::EdgeMaps& maps) noexcept;
+
+  // log p(Z | X) of one hypothesis (pose, joints in degrees of this model).
+  // Only the sample points of fingers in `finger_mask` contribute edge terms.
+  // Thread-safe across distinct `slot`s; no allocation.
+  LikelihoodTerms evaluate(const Pose& pose, const JointAngles& joints, int slot,
+                           uint32_t finger_mask = kAllFingers) noexcept;
+
+  // Fingertip image positions "found again" after articulation (paper section 5):
+  // the projected tip of each finger moved along the distal patch to the
+  // strongest edge within the search length. found[f] is false when no edge
+  // supports it or the tip is hidden.
+  void find_fingertips(const Pose& pose, const JointAngles& joints, int slot,
+                       std::array<Eigen::Vector2d, kFingers>& tips, std::array<bool, kFingers>& found) noexcept;
+
+  const LikelihoodParams& params() const noexcept { return params_; }
+  int image_area() const noexcept { return image_area_; }
+  int slots() const noexcept { return static_cast<int>(scratch_.size()); }
+  const kernels::LabelRaster& raster(int slot) const noexcept { return scratch_[slot].raster; }
+
+ private:
+  struct Scratch {
+    HandGeometry geometry;
+    kernels::LabelRaster raster;
+    kernels::EdgeSearchPoints points;
+    std::vector<float> xs, ys;  // one polygon's raster vertices
+    std::array<std::array<Eigen::Vector2d, 4>, kPatches> quads;  // image corners
+  };
+  void rasterize(const Pose& pose, Scratch& s) noexcept;
+  void add_segment_points(Scratch& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                          const Eigen::Vector2d& inward, uint8_t label, int count) noexcept;
+
+  HandModel model_;
+  LikelihoodParams params_;
+  int width_ = 0, height_ = 0;
+  int low_w_ = 0, low_h_ = 0;
+  std::vector<Eigen::Vector3d> palm3_;
+  std::vector<float> taps_;
+  kernels::PaddedEdgeMapBuffer edge_map_;
+  std::vector<uint8_t> low_silhouette_;
+  kernels::PixelBox edge_box_, low_box_;
+  int image_area_ = 0;  // low-resolution pixels
+  std::vector<Scratch> scratch_;
+};
+
+}  // namespace handcap

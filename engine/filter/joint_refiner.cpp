@@ -1,0 +1,150 @@
+#include "engine/filter/joint_refiner.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+namespace handcap {
+
+namespace {
+
+// Per-finger start postures (right hand, degrees: flex1, flex2, flex3; the
+// abduction is kept from the start): extended, curled, hooked, half-curled.
+struct FingerStart {
+  double flex1, flex2, flex3;
+};
+constexpr std::array<FingerStart, 4> kFingerStarts = {{{0, 0, 0}, {80, 95, 63}, {0, 90, 60}, {40, 50, 33}}};
+constexpr std::array<FingerStart, 4> kThumbStarts = {{{0, 0, 0}, {40, 40, 35}, {0, 45, 55}, {20, 20, 20}}};
+
+}  // namespace
+
+void JointRefiner::configure(const HandModel& model, HandLikelihood* likelihood, tbb::task_arena* arena,
+                             const JointRefineParams& params) {
+  model_ = &model;
+  likelihood_ = likelihood;
+  arena_ = arena;
+  params_ = params;
+  left_ = is_left_hand(model);
+}
+
+int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, const JointAngles* previous, int finger,
+                                int slot, bool multi_start, int first_level,
+                                std::array<double, kJointsPerFinger>& out) noexcept {
+  JointAngles j = start;
+  const uint32_t mask = 1u << finger;
+  const auto& lim = model_->fingers[finger].limits;
+  const double inv2s2 =
+      (previous && params_.smooth_sigma_deg > 0) ? 0.5 / (params_.smooth_sigma_deg * params_.smooth_sigma_deg) : 0.0;
+  const double inv2c2 =
+      params_.coupling_sigma_deg > 0 ? 0.5 / (params_.coupling_sigma_deg * params_.coupling_sigma_deg) : 0.0;
+  // Objective: this finger's likelihood plus the coupling and temporal priors.
+  auto objective = [&](const JointAngles& cand) {
+    double prior = 0.0;
+    if (finger != kThumb && params_.abduction_sigma_range_deg > 0) {
+      const double c = std::max(0.0, std::cos(cand[joint_index(finger, kFlex1)] * kRadPerDeg));
+      const double sigma = params_.abduction_sigma_min_deg + params_.abduction_sigma_range_deg * c * c;
+      const double a = cand[joint_index(finger, kAbd)];
+      prior -= a * a / (2.0 * sigma * sigma);
+    }
+    if (inv2c2 > 0 && finger != kThumb) {
+      const double d = cand[joint_index(finger, kFlex3)] - params_.dip_pip_ratio * cand[joint_index(finger, kFlex2)];
+      prior -= d * d * inv2c2;
+    }
+    if (inv2s2 > 0)
+      for (int s = 0; s < kJointsPerFinger; ++s) {
+        const double d = cand[joint_index(finger, s)] - (*previous)[joint_index(finger, s)];
+        prior -= d * d * inv2s2;
+      }
+    return likelihood_->evaluate(pose, cand, slot, mask).total + prior;
+  };
+  int evals = 1;
+  double best = objective(j);
+  auto set_finger = [&](JointAngles& dst, double f1, double abd, double f2, double f3) {
+    dst[joint_index(finger, kFlex1)] = std::clamp(f1, lim[kFlex1].lo, lim[kFlex1].hi);
+    dst[joint_index(finger, kAbd)] = std::clamp(abd, lim[kAbd].lo, lim[kAbd].hi);
+    dst[joint_index(finger, kFlex2)] = std::clamp(f2, lim[kFlex2].lo, lim[kFlex2].hi);
+    dst[joint_index(finger, kFlex3)] = std::clamp(f3, lim[kFlex3].lo, lim[kFlex3].hi);
+  };
+  if (multi_start) {
+    JointAngles best_j = j;
+    auto try_start = [&](const JointAngles& cand) {
+      const double l = objective(cand);
+      ++evals;
+      if (l > best) {
+        best = l;
+        best_j = cand;
+      }
+    };
+    if (previous) {
+      JointAngles c = j;
+      set_finger(c, (*previous)[joint_index(finger, kFlex1)], (*previous)[joint_index(finger, kAbd)],
+                 (*previous)[joint_index(finger, kFlex2)], (*previous)[joint_index(finger, kFlex3)]);
+      try_start(c);
+    }
+    const auto& starts = finger == kThumb ? kThumbStarts : kFingerStarts;
+    for (const auto& s : starts) {
+      JointAngles c = j;
+      set_finger(c, s.flex1, j[joint_index(finger, kAbd)], s.flex2, s.flex3);
+      try_start(c);
+    }
+    j = best_j;
+  }
+  for (size_t level = static_cast<size_t>(first_level); level < params_.steps_deg.size(); ++level) {
+    const double step = params_.steps_deg[level];
+    for (int sweep = 0; sweep < params_.sweeps_per_step; ++sweep) {
+      bool improved = false;
+      for (int slot_j = 0; slot_j < kJointsPerFinger; ++slot_j) {
+        if (slot_j == kAbd && !params_.abduction) continue;
+        const int k = joint_index(finger, slot_j);
+        const double base = j[k];
+        double best_value = base;
+        for (const double delta : {step, -step}) {
+          const double v = std::clamp(base + delta, lim[slot_j].lo, lim[slot_j].hi);
+          if (v == base) continue;
+          j[k] = v;
+          const double l = objective(j);
+          ++evals;
+          if (l > best) {
+            best = l;
+            best_value = v;
+            improved = true;
+          }
+        }
+        j[k] = best_value;
+      }
+      if (!improved) break;
+    }
+  }
+  for (int s = 0; s < kJointsPerFinger; ++s) out[s] = j[joint_index(finger, s)];
+  return evals;
+}
+
+int JointRefiner::refine(const Pose& pose, JointAngles& joints, const JointAngles* previous, bool multi_start,
+                         int fine_levels) noexcept {
+  if (!params_.enabled) return 0;
+  joints = clamp_to_limits(*model_, joints);
+  const int levels = static_cast<int>(params_.steps_deg.size());
+  const int first_level = fine_levels > 0 ? std::max(0, levels - fine_levels) : 0;
+  const bool starts = multi_start && params_.multi_start;
+  std::array<std::array<double, kJointsPerFinger>, kFingers> refined{};
+  std::array<int, kFingers> evals{};
+  const JointAngles start = joints;
+  auto body = [&](int f) {
+    const int slot = arena_ ? std::max(0, tbb::this_task_arena::current_thread_index()) : 0;
+    evals[f] = refine_finger(pose, start, previous, f, slot, starts, first_level, refined[f]);
+  };
+  if (arena_) {
+    arena_->execute([&] { tbb::parallel_for(0, kFingers, body); });
+  } else {
+    for (int f = 0; f < kFingers; ++f) body(f);
+  }
+  int total = 0;
+  for (int f = 0; f < kFingers; ++f) {
+    for (int s = 0; s < kJointsPerFinger; ++s) joints[joint_index(f, s)] = refined[f][s];
+    total += evals[f];
+  }
+  return total;
+}
+
+}  // namespace handcap

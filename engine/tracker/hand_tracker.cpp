@@ -1,0 +1,226 @@
+#include "engine/tracker/hand_tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "engine/model/kinematics.hpp"
+
+namespace handcap {
+
+namespace {
+constexpr int kUsabilityScale = 2;          // label raster for the ICP usable flags, 1/2 resolution
+constexpr int kMinSilhouettePixels = 200;   // fewer: the frame shows no hand
+}  // namespace
+
+const char* status_text(TrackStatus s) noexcept {
+  switch (s) {
+    case TrackStatus::kOk: return "ok";
+    case TrackStatus::kNoHand: return "no_hand";
+    case TrackStatus::kLost: return "lost";
+    case TrackStatus::kPoseFailed: return "pose_failed";
+    case TrackStatus::kBadFrame: return "bad_frame";
+    case TrackStatus::kSearching: return "searching";
+  }
+  return "?";
+}
+
+HandTracker::HandTracker() = default;
+HandTracker::~HandTracker() = default;
+
+void HandTracker::configure(const HandModel& model, const space::ConfigurationSpace& space, int width, int height,
+                            const TrackerParams& params, int threads) {
+  model_ = model;
+  space_ = &space;
+  params_ = params;
+  params_.iterations = std::clamp(params_.iterations, 1, 8);
+  threads = std::max(1, threads);
+  arena_ = std::make_unique<tbb::task_arena>(threads);
+  arena_->initialize();
+  likelihood_.configure(model_, width, height, params_.likelihood, threads);
+  filter_.configure(space, model_, params_.filter, &likelihood_, arena_.get());
+  refiner_.configure(model_, &likelihood_, arena_.get(), params_.refine);
+  palm_.configure(model_, width, height, params_.pose);
+  rasterizer_.configure(model_);
+  usability_raster_.configure((width + kUsabilityScale - 1) / kUsabilityScale,
+                              (height + kUsabilityScale - 1) / kUsabilityScale, false);
+  initialised_ = false;
+}
+
+void HandTracker::reset(const Pose& pose, const JointAngles& joints) noexcept {
+  pose_ = prev_pose_ = prediction_ = pose;
+  joints_ = prev_joints_ = clamp_to_limits(model_, joints);
+  filter_.reset(joints_);
+  have_velocity_ = false;
+  initialised_ = true;
+  n_extra_ = 0;
+}
+
+void HandTracker::begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept {
+  frame_ = frame;
+  pass_ = 0;
+  n_extra_ = 0;
+  pose_ok_ = true;
+  filter_status_ = FilterStatus::kOk;
+  frame_has_hand_ = maps.silhouette_area >= kMinSilhouettePixels;
+  likelihood_.prepare_frame(maps);
+  start_pose_ = pose_;
+  // Constant-velocity prediction of the articulation too: fingers moving
+  // between postures keep moving (the proposal and the refinement start there).
+  start_joints_ = joints_;
+  if (have_velocity_ && params_.joint_velocity > 0) {
+    for (int j = 0; j < kJoints; ++j) start_joints_[j] += params_.joint_velocity * (joints_[j] - prev_joints_[j]);
+    start_joints_ = clamp_to_limits(model_, start_joints_);
+    filter_.set_refined(start_joints_);
+  }
+  prev_joints_ = joints_;
+  // Constant-velocity prediction of the global pose, damped.
+  prediction_ = pose_;
+  if (have_velocity_ && params_.velocity_damping > 0) {
+    const double k = params_.velocity_damping;
+    prediction_.tx += k * (pose_.tx - prev_pose_.tx);
+    prediction_.ty += k * (pose_.ty - prev_pose_.ty);
+    prediction_.s *= std::pow(pose_.s / prev_pose_.s, k);
+    const Eigen::AngleAxisd step(pose_.R * prev_pose_.R.transpose());
+    prediction_.R = Eigen::AngleAxisd(k * step.angle(), step.axis()).toRotationMatrix() * pose_.R;
+  }
+}
+
+void HandTracker::pose_step(const kernels::EdgeMaps& maps) noexcept {
+  if (!frame_has_hand_) return;
+  if (given_poses_) {
+    // Rows are in frame order; find this frame's (binary search, no allocation).
+    const auto it = std::lower_bound(given_poses_->begin(), given_poses_->end(), frame_,
+                                     [](const PoseRecord& r, uint64_t f) { return static_cast<uint64_t>(r.frame) < f; });
+    if (it != given_poses_->end() && static_cast<uint64_t>(it->frame) == frame_) {
+      pose_ = prediction_ = it->pose;
+      pose_ok_ = true;
+      return;
+    }
+  }
+  // Palm contour points next to or under a finger of the current estimate have
+  // no palm edge in the image (section 5): flags from a label raster.
+  forward_kinematics(model_, joints_, geometry_);
+  RasterWindow window;
+  window.scale = kUsabilityScale;
+  usability_raster_.clear();
+  rasterizer_.draw(model_, geometry_, prediction_, window, usability_raster_);
+  const PoseStatus st =
+      palm_.estimate(maps, prediction_, usability_raster_, window, extra_.data(), n_extra_, palm_result_);
+  pose_ok_ = st == PoseStatus::kOk;
+  pose_ = pose_ok_ ? palm_result_.pose : prediction_;
+  if (pose_ok_ && params_.branch_by_likelihood) {
+    // The palm alone cannot tell the two tilt branches apart (a plane under
+    // scaled orthography, Appendix); the fingers and the twisted thumb can:
+    // keep the branch whose whole-hand likelihood is higher.
+    const double a = likelihood_.evaluate(pose_, joints_, 0).total;
+    const double b = likelihood_.evaluate(palm_result_.alternative, joints_, 0).total;
+    if (b > a + params_.branch_margin) pose_ = palm_result_.alternative;
+  }
+  prediction_ = pose_;  // the next pass starts here
+}
+
+void HandTracker::weighting_step() noexcept {
+  if (!frame_has_hand_) return;
+  if (pass_ == 0)
+    filter_.propose_and_weigh(pose_, frame_, 0);
+  else if (params_.reweight_later_passes)
+    filter_.reweight(pose_);
+}
+
+bool HandTracker::resampling_step() noexcept {
+  if (frame_has_hand_) {
+    if (pass_ == 0) filter_status_ = filter_.estimate_and_resample(frame_, 0);
+    if (filter_status_ == FilterStatus::kOk) {
+      // The first pass starts from the filter's estimate with every start
+      // posture; later passes polish the previous pass's result for the new pose.
+      if (pass_ == 0) {
+        joints_ = filter_.estimate().joints;
+        refiner_.refine(pose_, joints_, &start_joints_, true, 0);
+      } else {
+        refiner_.refine(pose_, joints_, &start_joints_, false, 2);
+      }
+      filter_.set_refined(joints_);
+    }
+    collect_extra_points();
+  }
+  ++pass_;
+  return frame_has_hand_ && pass_ < params_.iterations;
+}
+
+void HandTracker::collect_extra_points() noexcept {
+  // Fingertips found again (section 5): 3-D tip of the estimate, image position
+  // at the tip edge found in the frame.
+  std::array<Eigen::Vector2d, kFingers> tips;
+  std::array<bool, kFingers> found{};
+  likelihood_.find_fingertips(pose_, joints_, 0, tips, found);
+  forward_kinematics(model_, joints_, geometry_);
+  n_extra_ = 0;
+  for (int f = 0; f < kFingers; ++f) {
+    if (!found[f]) continue;
+    extra_[n_extra_].model = geometry_.keypoints[4 + 4 * f];
+    extra_[n_extra_].image = tips[f];
+    extra_[n_extra_].weight = 1.0;
+    ++n_extra_;
+  }
+}
+
+double HandTracker::silhouette_iou(const Pose& pose, const JointAngles& joints, double& log_likelihood) noexcept {
+  const LikelihoodTerms t = likelihood_.evaluate(pose, joints, 0);
+  log_likelihood = t.total;
+  const int uni = likelihood_.image_area() + t.model_area - t.overlap_area;
+  return uni > 0 ? static_cast<double>(t.overlap_area) / uni : 0.0;
+}
+
+void HandTracker::finish_frame(FrameResult& out) noexcept {
+  out.frame = frame_;
+  out.iterations = pass_;
+  out.palm = palm_result_;
+  if (!frame_has_hand_) {
+    hold_frame(frame_, TrackStatus::kNoHand, out);
+    return;
+  }
+  if (!pose_ok_) {
+    // No pose this frame: hold the last one and stop extrapolating, so a
+    // failure cannot run away with the velocity.
+    pose_ = start_pose_;
+    have_velocity_ = false;
+  } else {
+    have_velocity_ = true;
+    prev_pose_ = start_pose_;  // the previous frame's pose, for the next prediction
+  }
+  out.pose = pose_;
+  out.joints = joints_;
+  out.keypoints = project_keypoints(model_, pose_, joints_);
+  out.score = silhouette_iou(pose_, joints_, out.log_likelihood);
+  out.ess = filter_.estimate().ess;
+  if (!pose_ok_)
+    out.status = TrackStatus::kPoseFailed;
+  else if (filter_status_ != FilterStatus::kOk || out.score < params_.lost_iou)
+    out.status = TrackStatus::kLost;
+  else
+    out.status = TrackStatus::kOk;
+}
+
+void HandTracker::hold_frame(uint64_t frame, TrackStatus status, FrameResult& out) noexcept {
+  out.frame = frame;
+  out.pose = pose_;
+  out.joints = joints_;
+  out.keypoints = project_keypoints(model_, pose_, joints_);
+  out.score = 0.0;
+  out.status = status;
+  have_velocity_ = false;
+}
+
+TrackStatus HandTracker::track(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept {
+  begin_frame(maps, frame);
+  do {
+    pose_step(maps);
+    weighting_step();
+  } while (resampling_step());
+  finish_frame(out);
+  return out.status;
+}
+
+}  // namespace handcap

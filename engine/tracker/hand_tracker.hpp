@@ -1,0 +1,142 @@
+// The hand motion tracker: the divide-and-conquer loop of paper section 5.
+//
+// Per frame, starting from a prediction of the global pose:
+//   (1) pose determination from the palm contour (ICP + factorization,
+//       section 3) plus the fingertip points found by the finger estimate;
+//   (2) finger articulation by sequential Monte Carlo given that pose
+//       (section 4), then the fingertips are found again;
+// iterated a fixed number of times (bounded latency). The steps are exposed
+// one by one so the streaming pipeline can run them as stages (palm pose ->
+// particle weighting -> resampling), and `track()` runs them in order.
+//
+// Lifecycle: configure() allocates everything (throws on bad input); reset()
+// starts from a known hand state (the paper's manual initialisation, or the
+// automatic one of engine/tracker/auto_init.hpp); the per-frame calls are
+// noexcept and allocation-free.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+
+#include <tbb/task_arena.h>
+
+#include "engine/filter/articulation_filter.hpp"
+#include "engine/filter/hand_likelihood.hpp"
+#include "engine/filter/joint_refiner.hpp"
+#include "engine/io/pose_csv.hpp"
+#include "engine/pose/palm_pose_estimator.hpp"
+#include "engine/space/configuration_space.hpp"
+#include "kernels/edges/edge_maps.hpp"
+
+namespace handcap {
+
+struct TrackerParams {
+  PalmPoseParams pose;
+  LikelihoodParams likelihood;
+  FilterParams filter;
+  JointRefineParams refine;
+  int iterations = 2;             // divide-and-conquer passes per frame (>= 1)
+  bool reweight_later_passes = false;  // passes after the first: re-weight the particles (else refine only)
+  double velocity_damping = 0.7;  // constant-velocity prediction of the global pose (0: none)
+  double joint_velocity = 0.0;    // constant-velocity prediction of the joint angles (0: none; measured: it amplifies noise)
+  double lost_iou = 0.45;         // silhouette IoU below this: the frame is marked lost
+  bool branch_by_likelihood = true;  // tilt ambiguity: compare both branches with the full-hand likelihood
+  double branch_margin = 0.0;     // nats the other branch must win by
+};
+
+enum class TrackStatus : uint8_t {
+  kOk,
+  kNoHand,       // the frame shows no silhouette
+  kLost,         // the estimate does not explain the silhouette (likelihood collapse)
+  kPoseFailed,   // the palm pose could not be determined; pose held
+  kBadFrame,     // the frame could not be read; estimate held
+  kSearching,    // automatic initialisation has not found the hand yet
+};
+
+const char* status_text(TrackStatus s) noexcept;
+
+struct FrameResult {
+  uint64_t frame = 0;
+  Pose pose;
+  JointAngles joints{};
+  std::array<Eigen::Vector2d, kKeypoints> keypoints{};
+  double score = 0.0;          // silhouette IoU of the estimate, in [0, 1]
+  double log_likelihood = 0.0; // of the final estimate (eq. 8)
+  double ess = 0.0;            // effective sample size of the last weighting
+  TrackStatus status = TrackStatus::kOk;
+  int iterations = 0;
+  PoseResult palm;             // last pose determination
+};
+
+class HandTracker {
+ public:
+  HandTracker();
+  ~HandTracker();
+  HandTracker(const HandTracker&) = delete;
+  HandTracker& operator=(const HandTracker&) = delete;
+
+  // `space` is borrowed (must outlive the tracker); the model is copied.
+  // threads: concurrency of the weighting arena (>= 1).
+  void configure(const HandModel& model, const space::ConfigurationSpace& space, int width, int height,
+                 const TrackerParams& params, int threads);
+  void reset(const Pose& pose, const JointAngles& joints) noexcept;
+  bool initialised() const noexcept { return initialised_; }
+
+  // The whole per-frame loop. No allocation.
+  TrackStatus track(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
+
+  // The same loop as stages (the pipeline calls them in this order):
+  void begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept;  // prepare + predict
+  void pose_step(const kernels::EdgeMaps& maps) noexcept;                     // (1) of the current pass
+  void weighting_step() noexcept;                                             // (2) propose + weigh
+  bool resampling_step() noexcept;   // estimate, resample, refine, tips; true: another pass follows
+  void finish_frame(FrameResult& out) noexcept;
+  // A frame that could not be processed: the estimate is held.
+  void hold_frame(uint64_t frame, TrackStatus status, FrameResult& out) noexcept;
+
+  // Global poses given from outside (e.g. a marker system, or ground truth to
+  // evaluate the articulation alone, issue 5): the pose step then uses the
+  // record of the current frame instead of the palm ICP. Borrowed; null: off.
+  void set_given_poses(const std::vector<PoseRecord>* poses) noexcept { given_poses_ = poses; }
+
+  const HandModel& model() const noexcept { return model_; }
+  const TrackerParams& params() const noexcept { return params_; }
+  const Pose& pose() const noexcept { return pose_; }
+  const JointAngles& joints() const noexcept { return joints_; }
+  HandLikelihood& likelihood() noexcept { return likelihood_; }
+  tbb::task_arena& arena() noexcept { return *arena_; }
+
+ private:
+  void collect_extra_points() noexcept;
+  // Silhouette IoU of an estimate (its log-likelihood too).
+  double silhouette_iou(const Pose& pose, const JointAngles& joints, double& log_likelihood) noexcept;
+
+  HandModel model_;
+  const space::ConfigurationSpace* space_ = nullptr;
+  TrackerParams params_;
+  std::unique_ptr<tbb::task_arena> arena_;
+  HandLikelihood likelihood_;
+  ArticulationFilter filter_;
+  JointRefiner refiner_;
+  PalmPoseEstimator palm_;
+  HandRasterizer rasterizer_;
+  kernels::DepthRaster usability_raster_;
+  HandGeometry geometry_;
+
+  bool initialised_ = false;
+  bool have_velocity_ = false;
+  Pose pose_, prev_pose_, start_pose_, prediction_;
+  JointAngles joints_{}, start_joints_{}, prev_joints_{};
+  uint64_t frame_ = 0;
+  int pass_ = 0;
+  bool frame_has_hand_ = false;
+  bool pose_ok_ = true;
+  FilterStatus filter_status_ = FilterStatus::kOk;
+  std::array<ExtraPoint, kFingers> extra_{};
+  int n_extra_ = 0;
+  PoseResult palm_result_;
+  const std::vector<PoseRecord>* given_poses_ = nullptr;
+};
+
+}  // namespace handcap

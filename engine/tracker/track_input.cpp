@@ -1,0 +1,60 @@
+#include "engine/tracker/track_input.hpp"
+
+#include <filesystem>
+
+#include "engine/io/hand_json.hpp"
+#include "platform/errors.hpp"
+#include "platform/sources/image_list_source.hpp"
+
+namespace handcap {
+
+namespace fs = std::filesystem;
+
+namespace {
+bool is_sequence_folder(const std::string& input) {
+  std::error_code ec;
+  const fs::path p(input);
+  if (fs::is_directory(p, ec)) return fs::exists(p / "sequence.json", ec);
+  return p.filename() == "sequence.json" && fs::is_regular_file(p, ec);
+}
+}  // namespace
+
+TrackInput open_track_input(const std::string& input, const std::string& hand_path, const std::string& init_path,
+                            const platform::SourceOptions& options) {
+  TrackInput in;
+  std::string seq_hand, seq_init;
+  if (is_sequence_folder(input)) {
+    SequenceSpec spec = read_sequence_json(input);
+    if (!spec.frames_pattern.empty()) {
+      std::vector<std::string> paths;
+      paths.reserve(static_cast<size_t>(spec.count));
+      for (int i = 0; i < spec.count; ++i) paths.push_back(spec.frame_path(i));
+      in.source = std::make_unique<platform::ImageListSource>(std::move(paths), spec.fps, options,
+                                                              spec.path_of(spec.frames_pattern));
+    } else {
+      in.source = platform::open_source("file:" + spec.path_of(spec.video), options);
+    }
+    seq_hand = spec.path_of(spec.hand);
+    seq_init = spec.path_of(spec.init);
+    if (!spec.truth.empty()) in.truth_path = spec.path_of(spec.truth);
+    in.sequence = std::move(spec);
+  } else {
+    std::error_code ec;
+    if (fs::is_directory(input, ec))
+      throw InputError(input + ": not a sequence folder (no sequence.json); use dir:" + input +
+                       " for a folder of images");
+    in.source = platform::open_source(input, options);
+  }
+  const std::string hand = hand_path.empty() ? seq_hand : hand_path;
+  in.model = hand.empty() ? default_hand_model() : read_hand_json(hand);
+  const std::string init = init_path.empty() ? seq_init : init_path;
+  if (!init.empty() && init != "auto") {
+    const auto rows = read_pose_csv(init);
+    if (rows.empty()) throw InputError(init + ": no rows (the initial hand state is needed)");
+    in.init = rows.front();
+  }
+  in.info = in.source->configure();
+  return in;
+}
+
+}  // namespace handcap

@@ -1,0 +1,35 @@
+// What `handcap track` reads: a sequence folder of the spec (sequence.json
+// with frames, hand, init and maybe truth) or any platform source spec
+// (dir:, file:, v4l2:, libcamera), with the hand model and initial state
+// given separately or found automatically.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/io/pose_csv.hpp"
+#include "engine/io/sequence_json.hpp"
+#include "engine/model/hand_model.hpp"
+#include "platform/sources/frame_source.hpp"
+
+namespace handcap {
+
+struct TrackInput {
+  std::unique_ptr<platform::FrameSource> source;
+  platform::SourceInfo info;
+  std::optional<SequenceSpec> sequence;  // when the input is a sequence folder
+  HandModel model;
+  std::optional<PoseRecord> init;        // empty: automatic initialisation
+  std::string truth_path;                // sequence's ground truth, if any
+};
+
+// `input`: a sequence folder (or its sequence.json) or a source spec.
+// `hand_path` / `init_path` override the sequence's (empty: the sequence's, or
+// the built-in model / automatic initialisation; "auto" forces automatic
+// initialisation). Configures the source. Throws InputError / DeviceError.
+TrackInput open_track_input(const std::string& input, const std::string& hand_path, const std::string& init_path,
+                            const platform::SourceOptions& options = {});
+
+}  // namespace handcap

@@ -1,0 +1,79 @@
+#include "engine/tracker/track_loop.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+#include "platform/clock/monotonic_clock.hpp"
+#include "platform/errors.hpp"
+
+namespace handcap {
+
+kernels::EdgeParams edge_params_for(const TrackOptions& options) {
+  kernels::EdgeParams p = options.edges;
+  // Only the nearest-edge ICP reads the distance transform.
+  p.distance_transform = options.params.pose.icp.matching == EdgeMatching::kNearestEdge;
+  return p;
+}
+
+TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& space, const TrackOptions& options,
+                              ResultWriter& writer) {
+  const int w = in.info.width, h = in.info.height;
+  kernels::EdgeExtractor extractor;
+  extractor.configure(w, h, edge_params_for(options));
+  kernels::EdgeMaps maps;
+  extractor.prepare(maps);
+  kernels::GreyImage frame;
+  frame.allocate(w, h);
+  HandTracker tracker;
+  tracker.configure(in.model, space, w, h, options.params, options.threads);
+  if (!in.init) throw InputError("no initial hand state (init.csv) given");
+  tracker.set_given_poses(options.given_poses);
+  tracker.reset(in.init->pose, in.init->joints);
+
+  TrackSummary sum;
+  FrameResult result;
+  platform::FrameMeta meta;
+  const auto t0 = std::chrono::steady_clock::now();
+  in.source->start();
+  double total_ms = 0;
+  for (;;) {
+    if (options.stop_requested && options.stop_requested()) {
+      sum.interrupted = true;
+      break;
+    }
+    const platform::FrameStatus st = in.source->read(frame.data(), meta);
+    if (st == platform::FrameStatus::kEndOfStream) break;
+    if (st == platform::FrameStatus::kDeviceLost) break;
+    if (st == platform::FrameStatus::kTimeout) continue;
+    const int64_t start = platform::steady_now_ns();
+    if (st == platform::FrameStatus::kBadFrame) {
+      tracker.hold_frame(static_cast<uint64_t>(meta.index), TrackStatus::kBadFrame, result);
+      ++sum.bad;
+    } else {
+      extractor.process(frame.view(), maps);
+      tracker.track(maps, static_cast<uint64_t>(meta.index), result);
+    }
+    const double ms = (platform::steady_now_ns() - start) * 1e-6;
+    total_ms += ms;
+    sum.track_ms_max = std::max(sum.track_ms_max, ms);
+    switch (result.status) {
+      case TrackStatus::kOk: ++sum.ok; break;
+      case TrackStatus::kLost: ++sum.lost; break;
+      case TrackStatus::kNoHand: ++sum.no_hand; break;
+      case TrackStatus::kSearching: ++sum.searching; break;
+      case TrackStatus::kPoseFailed: ++sum.pose_failed; break;
+      case TrackStatus::kBadFrame: break;
+    }
+    const kernels::GreyView view = frame.view();
+    if (!writer.write(result, st == platform::FrameStatus::kOk ? &view : nullptr, ms)) sum.output_ok = false;
+    ++sum.frames;
+    if (options.progress) options.progress(sum.frames, in.info.frame_count);
+    if (!sum.output_ok) break;
+  }
+  in.source->stop();
+  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sum.track_ms_mean = sum.frames ? total_ms / sum.frames : 0.0;
+  return sum;
+}
+
+}  // namespace handcap

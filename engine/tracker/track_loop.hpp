@@ -1,0 +1,45 @@
+// Tracking a whole input, one frame after another on the calling thread:
+// decode, edges, divide-and-conquer tracker, outputs. This is the reference
+// the streaming pipeline (engine/pipeline) must reproduce exactly, and the
+// mode for debugging (`handcap track --sequential`).
+#pragma once
+
+#include <functional>
+
+#include "engine/space/configuration_space.hpp"
+#include "engine/tracker/hand_tracker.hpp"
+#include "engine/tracker/result_writer.hpp"
+#include "engine/tracker/track_input.hpp"
+#include "kernels/edges/edge_extractor.hpp"
+
+namespace handcap {
+
+struct TrackSummary {
+  long long frames = 0;   // rows written
+  long long ok = 0, lost = 0, no_hand = 0, bad = 0, searching = 0, pose_failed = 0;
+  double wall_seconds = 0;
+  double track_ms_mean = 0;  // per frame: edges + tracker
+  double track_ms_max = 0;
+  bool output_ok = true;
+  bool interrupted = false;
+};
+
+struct TrackOptions {
+  TrackerParams params;
+  kernels::EdgeParams edges;
+  int threads = 2;
+  const std::vector<PoseRecord>* given_poses = nullptr;  // borrowed; see HandTracker::set_given_poses
+  // Polled between frames; true stops the run (SIGINT / SIGTERM).
+  std::function<bool()> stop_requested;
+  std::function<void(long long done, long long total)> progress;
+};
+
+// The edge stage's settings for a tracker configuration.
+kernels::EdgeParams edge_params_for(const TrackOptions& options);
+
+// Runs `input` to its end through `writer`. `input.init` must be set (or the
+// automatic initialisation takes over, engine/tracker/auto_init.hpp).
+TrackSummary track_sequential(TrackInput& input, const space::ConfigurationSpace& space, const TrackOptions& options,
+                              ResultWriter& writer);
+
+}  // namespace handcap

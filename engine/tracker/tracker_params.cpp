@@ -1,0 +1,135 @@
+#include "engine/tracker/tracker_params.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <functional>
+
+#include "platform/errors.hpp"
+
+namespace handcap {
+
+namespace {
+
+struct Entry {
+  const char* name;
+  const char* help;
+  double lo, hi;
+  std::function<double&(TrackerParams&)> ref;  // for double fields
+  std::function<void(TrackerParams&, double)> set;  // for other types
+  std::function<double(const TrackerParams&)> get;
+};
+
+template <class T>
+Entry field(const char* name, const char* help, double lo, double hi, T TrackerParams::*group, double T::*member) {
+  return {name, help, lo, hi, [group, member](TrackerParams& p) -> double& { return (p.*group).*member; }, {}, {}};
+}
+
+Entry int_field(const char* name, const char* help, double lo, double hi, std::function<int&(TrackerParams&)> ref) {
+  return {name, help, lo, hi, {}, [ref](TrackerParams& p, double v) { ref(p) = static_cast<int>(std::lround(v)); },
+          [ref](const TrackerParams& p) { return static_cast<double>(ref(const_cast<TrackerParams&>(p))); }};
+}
+
+const std::vector<Entry>& entries() {
+  static const std::vector<Entry> e = {
+      field("sigma_s", "eq. 4: spread of s along the manifold", 1e-4, 10, &TrackerParams::filter, &FilterParams::sigma_s),
+      field("walk", "eq. 6: random walk, in PCA standard deviations", 0, 10, &TrackerParams::filter, &FilterParams::walk_scale),
+      field("basis_radius", "s within this of a basis state: sample every manifold from it", 0, 0.5, &TrackerParams::filter,
+            &FilterParams::basis_radius),
+      field("prior_fraction", "share of samples from the previous posterior", 0, 1, &TrackerParams::filter,
+            &FilterParams::prior_fraction),
+      field("dynamics", "tracking prior spread, in PCA standard deviations", 1e-4, 10, &TrackerParams::filter,
+            &FilterParams::dynamics_scale),
+      field("resample_ess", "resample below this ESS fraction", 0, 1, &TrackerParams::filter, &FilterParams::resample_ess),
+      field("random_scale", "random search spread, in PCA standard deviations", 1e-4, 10, &TrackerParams::filter,
+            &FilterParams::random_search_scale),
+      int_field("particles", "samples per frame", 1, 100000, [](TrackerParams& p) -> int& { return p.filter.particles; }),
+      int_field("iterations", "divide-and-conquer passes per frame", 1, 8, [](TrackerParams& p) -> int& { return p.iterations; }),
+      int_field("points_per_lateral", "likelihood sample points per patch lateral", 1, 16,
+                [](TrackerParams& p) -> int& { return p.likelihood.points_per_lateral; }),
+      int_field("points_per_tip", "likelihood sample points per fingertip edge", 0, 8,
+                [](TrackerParams& p) -> int& { return p.likelihood.points_per_tip; }),
+      int_field("points_per_joint", "likelihood sample points per joint line (PIP, DIP)", 0, 8,
+                [](TrackerParams& p) -> int& { return p.likelihood.points_per_joint; }),
+      int_field("raster_scale", "occlusion map resolution divisor", 1, 8, [](TrackerParams& p) -> int& { return p.likelihood.raster_scale; }),
+      int_field("search_half_length", "edge search length each side of a point, px", 1, 32,
+                [](TrackerParams& p) -> int& { return p.likelihood.edge.half_length; }),
+      {"sigma_e", "edge localisation sigma, px", 0.1, 20, {}, [](TrackerParams& p, double v) { p.likelihood.edge.sigma_e = static_cast<float>(v); },
+       [](const TrackerParams& p) { return static_cast<double>(p.likelihood.edge.sigma_e); }},
+      {"clutter_gain", "C of the edge factor, 1/(sqrt(2 pi) sigma_e q lambda)", 0, 1e6, {},
+       [](TrackerParams& p, double v) { p.likelihood.edge.clutter_gain = static_cast<float>(v); },
+       [](const TrackerParams& p) { return static_cast<double>(p.likelihood.edge.clutter_gain); }},
+      field("sigma_area", "area term sigma as a fraction of the image area", 1e-4, 10, &TrackerParams::likelihood,
+            &LikelihoodParams::sigma_area_frac),
+      field("overlap_weight", "silhouette mismatch, nats per low-res pixel", 0, 100, &TrackerParams::likelihood,
+            &LikelihoodParams::overlap_weight),
+      field("point_cost", "nats each visible sample point costs", 0, 100, &TrackerParams::likelihood,
+            &LikelihoodParams::point_cost),
+      field("coupling_sigma", "DIP-PIP coupling prior of the refinement, deg (0: off)", 0, 1000, &TrackerParams::refine,
+            &JointRefineParams::coupling_sigma_deg),
+      field("dip_pip_ratio", "DIP = ratio * PIP of the coupling prior", 0, 2, &TrackerParams::refine,
+            &JointRefineParams::dip_pip_ratio),
+      field("abd_sigma_min", "abduction prior sigma of a fully curled finger, deg", 0.1, 1000, &TrackerParams::refine,
+            &JointRefineParams::abduction_sigma_min_deg),
+      field("abd_sigma_range", "abduction prior sigma added for an extended finger, deg (0: off)", 0, 1000,
+            &TrackerParams::refine, &JointRefineParams::abduction_sigma_range_deg),
+      field("smooth_sigma", "temporal prior of the refinement, deg per frame (0: off)", 0, 1000, &TrackerParams::refine,
+            &JointRefineParams::smooth_sigma_deg),
+      field("temperature", "likelihood tempering for the weights", 1e-3, 1e6, &TrackerParams::likelihood,
+            &LikelihoodParams::temperature),
+      {"velocity_damping", "constant-velocity prediction of the pose", 0, 1.5,
+       [](TrackerParams& p) -> double& { return p.velocity_damping; }, {}, {}},
+      {"branch_margin", "nats by which the other tilt branch must win", -1e6, 1e6,
+       [](TrackerParams& p) -> double& { return p.branch_margin; }, {}, {}},
+      {"branch_by_likelihood", "1: resolve the tilt ambiguity by the full-hand likelihood", 0, 1, {},
+       [](TrackerParams& p, double v) { p.branch_by_likelihood = v != 0; },
+       [](const TrackerParams& p) { return p.branch_by_likelihood ? 1.0 : 0.0; }},
+      {"joint_velocity", "constant-velocity prediction of the joint angles", 0, 1.5,
+       [](TrackerParams& p) -> double& { return p.joint_velocity; }, {}, {}},
+      {"lost_iou", "silhouette IoU below which a frame is lost", 0, 1, [](TrackerParams& p) -> double& { return p.lost_iou; },
+       {}, {}},
+  };
+  return e;
+}
+
+}  // namespace
+
+bool set_tracker_param(TrackerParams& params, std::string_view name, double value, std::string* why) {
+  for (const auto& e : entries()) {
+    if (name != e.name) continue;
+    if (!(value >= e.lo && value <= e.hi)) {
+      if (why) *why = "out of range [" + std::to_string(e.lo) + ", " + std::to_string(e.hi) + "]";
+      return false;
+    }
+    if (e.ref)
+      e.ref(params) = value;
+    else
+      e.set(params, value);
+    return true;
+  }
+  if (why) *why = "unknown parameter";
+  return false;
+}
+
+void apply_tracker_param(TrackerParams& params, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos) throw InputError("--param " + assignment + ": expected NAME=VALUE");
+  const std::string name = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  double v = 0;
+  const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || p != text.data() + text.size())
+    throw InputError("--param " + assignment + ": not a number");
+  std::string why;
+  if (!set_tracker_param(params, name, v, &why)) throw InputError("--param " + assignment + ": " + why);
+}
+
+std::vector<TrackerParamInfo> list_tracker_params(const TrackerParams& params) {
+  std::vector<TrackerParamInfo> out;
+  for (const auto& e : entries()) {
+    TrackerParams copy = params;
+    out.push_back({e.name, e.help, e.ref ? e.ref(copy) : e.get(params)});
+  }
+  return out;
+}
+
+}  // namespace handcap

@@ -1,0 +1,45 @@
+// A label raster drawn in painter's order (no per-pixel depth): the caller
+// draws polygons far to near and each span overwrites with memset. This is the
+// per-hypothesis occlusion map and silhouette of the articulation likelihood
+// (paper section 4.2): far cheaper than the z-buffered DepthRaster, and exact
+// whenever the patches do not interpenetrate (cardboard patches ordered by
+// their depth). Same sampling rule as DepthRaster (pixel centres, half-open).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "kernels/raster/depth_raster.hpp"  // PixelBox, kMaxRasterVertices
+
+namespace handcap::kernels {
+
+class LabelRaster {
+ public:
+  void configure(int width, int height);  // allocates
+  void clear() noexcept;                  // resets the touched box only
+  // Fills the polygon's pixels with `label` (overwrites). n <= kMaxRasterVertices.
+  void fill(const float* x, const float* y, int n, uint8_t label) noexcept;
+
+  int width() const noexcept { return width_; }
+  int height() const noexcept { return height_; }
+  const uint8_t* labels() const noexcept { return labels_.data(); }
+  uint8_t at(int x, int y) const noexcept { return labels_[static_cast<std::size_t>(y) * width_ + x]; }
+  // Label at an arbitrary position (0 outside the raster).
+  uint8_t at_clamped(int x, int y) const noexcept {
+    return (x < 0 || y < 0 || x >= width_ || y >= height_) ? uint8_t{0} : at(x, y);
+  }
+  const PixelBox& touched() const noexcept { return touched_; }
+
+  // Number of labelled pixels, and of labelled pixels where `mask` (same size,
+  // row stride = width) is non-zero: model area A_M and model-image overlap.
+  void count(const uint8_t* mask, int& labelled, int& overlap) const noexcept;
+
+ private:
+  int width_ = 0, height_ = 0;
+  std::vector<uint8_t> labels_;
+  std::vector<float> crossings_;
+  PixelBox touched_;
+};
+
+}  // namespace handcap::kernels

@@ -1,0 +1,86 @@
+// The one interface behind which every frame input sits: image sequences,
+// video files, V4L2 and libcamera cameras, frames preloaded in memory.
+//
+// Lifecycle: configure() (open, learn the size, size every buffer; throws) ->
+// start() (throws) -> read() per frame (never throws, never allocates on the
+// live paths; returns a status) -> stop() (idempotent; the destructor calls it).
+// Ownership: open_source() returns the source by unique_ptr; read() borrows the
+// caller's frame buffer of width*height bytes for the duration of the call.
+// docs/sources.md describes the specs, the bad-frame reasons and the limits.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace handcap::platform {
+
+enum class FrameStatus : uint8_t {
+  kOk,           // dst holds the frame
+  kEndOfStream,  // no more frames (also returned by every read() after kDeviceLost)
+  kBadFrame,     // this frame is unusable (meta.reason says why); the stream goes on
+  kDeviceLost,   // the camera went away; returned once, then kEndOfStream
+  kTimeout,      // a live source produced no frame within SourceOptions::timeout_ms
+};
+
+const char* to_string(FrameStatus status) noexcept;
+
+struct SourceInfo {
+  int width = 0, height = 0;
+  double fps = 30;
+  long long frame_count = -1;  // -1: live/unknown
+  bool live = false;
+  std::string description;     // e.g. "v4l2:/dev/video0 uvcvideo 'USB Camera' YUYV 640x480"
+};
+
+struct FrameMeta {
+  long long index = 0;                 // 0-based position in the stream (bad frames count)
+  int64_t capture_ns = 0;              // steady clock (platform/clock/monotonic_clock.hpp)
+  FrameStatus status = FrameStatus::kOk;
+  const char* reason = "";             // static string, for bad frames
+};
+
+// Largest image a header may announce before it is refused as absurd
+// (checked before any allocation or decoding).
+inline constexpr int kMaxImageSide = 16384;
+inline constexpr long long kMaxImagePixels = 1LL << 26;  // 67 Mpx, e.g. 8192x8192
+
+struct SourceOptions {
+  // Cameras: requested capture size (0: the device's current size). Files: the
+  // size every frame must have (0: learnt from the first readable frame).
+  int width = 0, height = 0;
+  // Cameras: requested frame rate (0: the device's current rate). dir: the
+  // rate reported (and used for pacing); file: 0 takes the container's rate.
+  double fps = 0;
+  // dir:/file:/memory: deliver frames at `fps` like a camera (replays for
+  // latency tests) instead of as fast as they decode.
+  bool paced = false;
+  // Live sources: read() returns kTimeout after this long without a frame.
+  int timeout_ms = 2000;
+  // Live sources: capture buffers queued to the driver.
+  int buffer_count = 4;
+  // v4l2: force a pixel format ("GREY", "YUYV", "MJPG"); empty: prefer GREY,
+  // then YUYV, then MJPEG. libcamera: a libcamera format name ("NV12").
+  std::string pixel_format;
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual SourceInfo configure() = 0;     // opens, learns the size; may allocate; throws InputError / DeviceError with one clear line
+  virtual void start() = 0;               // throws DeviceError
+  // Decodes the next frame as 8-bit grey into dst (configure()'s width*height bytes, stride = width).
+  // Never throws; a bad frame (missing, truncated, zero bytes, not an image, other size, absurd
+  // header dimensions) returns kBadFrame with meta.reason and the stream goes on; kEndOfStream at the end.
+  virtual FrameStatus read(uint8_t* dst, FrameMeta& meta) noexcept = 0;
+  virtual void stop() noexcept = 0;
+};
+
+// "dir:PATTERN" (printf pattern like frames/%06d.png over 0..N-1 until the first missing index, or
+//  a glob like frames/*.png sorted), "file:PATH" (video via cv::VideoCapture, FFMPEG/GStreamer
+//  backends), "v4l2:/dev/videoN", "libcamera" or "libcamera:ID". Throws InputError (bad spec) /
+//  DeviceError (missing device: "v4l2:/dev/video99: no such device" style).
+std::unique_ptr<FrameSource> open_source(const std::string& spec, const SourceOptions& options = {});
+
+}  // namespace handcap::platform

@@ -1,0 +1,177 @@
+#include "platform/sources/image_list_source.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <system_error>
+
+#include <glob.h>
+#include <sys/stat.h>
+
+#include <fmt/format.h>
+
+#include "platform/errors.hpp"
+
+namespace handcap::platform {
+
+namespace {
+
+bool is_regular_file(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+bool has_image_extension(const std::filesystem::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".ppm" || ext == ".pnm" ||
+         ext == ".pbm" || ext == ".bmp";
+}
+
+}  // namespace
+
+const char* frame_pattern_error(const std::string& pattern) noexcept {
+  int conversions = 0;
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] != '%') continue;
+    ++i;
+    if (i < pattern.size() && pattern[i] == '%') continue;
+    if (i < pattern.size() && pattern[i] == '0') ++i;
+    int digits = 0;
+    while (i < pattern.size() && pattern[i] >= '0' && pattern[i] <= '9') {
+      ++i;
+      if (++digits > 2) return "field width too large";
+    }
+    if (i >= pattern.size() || (pattern[i] != 'd' && pattern[i] != 'i' && pattern[i] != 'u'))
+      return "only %d, %0Nd, %i, %u conversions are allowed";
+    ++conversions;
+  }
+  return conversions == 1 ? nullptr : "must contain exactly one integer conversion such as %06d";
+}
+
+std::string format_frame_index(const std::string& pattern, long long index) {
+  std::string out;
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] != '%') {
+      out.push_back(pattern[i]);
+      continue;
+    }
+    ++i;
+    if (pattern[i] == '%') {
+      out.push_back('%');
+      continue;
+    }
+    const bool zero = pattern[i] == '0';
+    if (zero) ++i;
+    int width = 0;
+    while (pattern[i] >= '0' && pattern[i] <= '9') width = width * 10 + (pattern[i++] - '0');
+    out += zero ? fmt::format("{:0{}d}", index, width) : fmt::format("{:{}d}", index, width);
+  }
+  return out;
+}
+
+std::vector<std::string> expand_frame_spec(const std::string& pattern) {
+  const std::string spec = "dir:" + pattern;
+  if (pattern.empty()) throw InputError(spec + ": empty pattern (expected e.g. dir:frames/%06d.png)");
+  std::vector<std::string> paths;
+  if (pattern.find('%') != std::string::npos) {
+    if (const char* why = frame_pattern_error(pattern)) throw InputError(spec + ": " + why);
+    long long first = is_regular_file(format_frame_index(pattern, 0)) ? 0 : 1;
+    for (long long i = first; i < kMaxListedFrames + first; ++i) {
+      std::string path = format_frame_index(pattern, i);
+      if (!is_regular_file(path)) break;
+      paths.push_back(std::move(path));
+    }
+    if (paths.empty())
+      throw InputError(spec + ": no file matches (looked for " + format_frame_index(pattern, 0) + ")");
+    return paths;
+  }
+  std::error_code ec;
+  if (pattern.find_first_of("*?[") == std::string::npos && std::filesystem::is_directory(pattern, ec)) {
+    for (const auto& entry : std::filesystem::directory_iterator(pattern, ec)) {
+      std::error_code ec2;
+      if (entry.is_regular_file(ec2) && has_image_extension(entry.path())) paths.push_back(entry.path().string());
+    }
+    if (ec) throw InputError(spec + ": cannot list the folder: " + ec.message());
+    if (paths.empty()) throw InputError(spec + ": the folder holds no PNG/JPEG/PGM/PPM/BMP file");
+  } else {
+    glob_t g{};
+    const int rc = ::glob(pattern.c_str(), GLOB_NOSORT, nullptr, &g);
+    if (rc == 0) {
+      for (size_t i = 0; i < g.gl_pathc && paths.size() < static_cast<size_t>(kMaxListedFrames); ++i)
+        paths.emplace_back(g.gl_pathv[i]);
+    }
+    ::globfree(&g);
+    if (rc == GLOB_NOSPACE || rc == GLOB_ABORTED) throw InputError(spec + ": cannot expand the pattern");
+    if (paths.empty()) throw InputError(spec + ": no file matches");
+  }
+  std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
+ImageListSource::ImageListSource(std::vector<std::string> paths, double fps, SourceOptions options,
+                                 std::string description)
+    : paths_(std::move(paths)), fps_(fps), options_(std::move(options)), description_(std::move(description)) {
+  if (description_.empty()) description_ = paths_.empty() ? std::string("image list") : paths_.front();
+}
+
+SourceInfo ImageListSource::configure() {
+  if (paths_.empty()) throw InputError(description_ + ": no frames");
+  if (!(fps_ > 0.0 && fps_ < 1e6)) throw InputError(fmt::format("{}: frame rate {} is not > 0", description_, fps_));
+  int width = options_.width, height = options_.height;
+  if (width <= 0 || height <= 0) {
+    const char* first_reason = nullptr;
+    const size_t probes = std::min(paths_.size(), static_cast<size_t>(kProbeLimit));
+    for (size_t i = 0; i < probes && width <= 0; ++i) {
+      ImageHeader header;
+      if (const char* why = probe_image_file(paths_[i].c_str(), header)) {
+        if (!first_reason) first_reason = why;
+        continue;
+      }
+      width = header.width;
+      height = header.height;
+    }
+    if (width <= 0)
+      throw InputError(fmt::format("{}: none of the first {} frames is a readable image ({}: {})", description_,
+                                   probes, paths_.front(), first_reason));
+  } else if (width > kMaxImageSide || height > kMaxImageSide ||
+             static_cast<long long>(width) * height > kMaxImagePixels) {
+    throw InputError(fmt::format("{}: requested size {}x{} is too large", description_, width, height));
+  }
+  decoder_.configure(width, height);
+  pacer_.set_rate(options_.paced ? fps_ : 0.0);
+  next_ = 0;
+  configured_ = true;
+  SourceInfo info;
+  info.width = width;
+  info.height = height;
+  info.fps = fps_;
+  info.frame_count = static_cast<long long>(paths_.size());
+  info.live = false;
+  info.description = fmt::format("{} ({} frames, {}x{})", description_, paths_.size(), width, height);
+  return info;
+}
+
+void ImageListSource::start() {
+  if (!configured_) throw InputError(description_ + ": start() before configure()");
+  next_ = 0;
+  pacer_.restart(steady_now_ns());
+}
+
+FrameStatus ImageListSource::read(uint8_t* dst, FrameMeta& meta) noexcept {
+  if (!configured_ || next_ >= paths_.size()) {
+    meta.status = FrameStatus::kEndOfStream;
+    meta.reason = "";
+    return meta.status;
+  }
+  const auto index = static_cast<long long>(next_);
+  // Paced replays stamp the frame with its due time, as a camera would.
+  meta.capture_ns = pacer_.paced() ? pacer_.wait(index) : steady_now_ns();
+  meta.index = index;
+  const char* why = "";
+  meta.status = decoder_.decode_file(paths_[next_].c_str(), dst, why);
+  meta.reason = why;
+  ++next_;
+  return meta.status;
+}
+
+}  // namespace handcap::platform

@@ -1,0 +1,59 @@
+// Frames from image files: an explicit list of paths (the engine builds it from
+// sequence.json), or the "dir:" spec expanded by expand_frame_spec().
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "platform/clock/monotonic_clock.hpp"
+#include "platform/sources/frame_source.hpp"
+#include "platform/sources/image_decoder.hpp"
+
+namespace handcap::platform {
+
+class ImageListSource final : public FrameSource {
+ public:
+  // `fps` is the sequence's rate (reported, and used for pacing when
+  // options.paced). `description` names the stream in errors (default: the
+  // first path). A path that is missing or bad at read time is a kBadFrame.
+  ImageListSource(std::vector<std::string> paths, double fps, SourceOptions options = {},
+                  std::string description = {});
+
+  // Learns the size from options.width/height or else from the first frame whose
+  // header reads; throws InputError naming the list when no frame can be read
+  // among the first kProbeLimit.
+  SourceInfo configure() override;
+  void start() override;
+  FrameStatus read(uint8_t* dst, FrameMeta& meta) noexcept override;
+  void stop() noexcept override {}
+
+  static constexpr int kProbeLimit = 32;
+
+ private:
+  std::vector<std::string> paths_;
+  double fps_;
+  SourceOptions options_;
+  std::string description_;
+  GreyFrameDecoder decoder_;
+  FramePacer pacer_;
+  size_t next_ = 0;
+  bool configured_ = false;
+};
+
+// Paths of a "dir:" spec (without the prefix):
+//  - a printf pattern with one integer conversion (frames/%06d.png): indices
+//    0, 1, 2, ... until the first missing file (starting at 1 when 0 is missing,
+//    as ffmpeg numbers its output);
+//  - a glob (frames/*.png): the matches in byte order;
+//  - a folder: its PNG/JPEG/PGM/PPM/PNM/BMP files in byte order.
+// Throws InputError ("dir:frames/%06d.png: no file matches").
+std::vector<std::string> expand_frame_spec(const std::string& pattern);
+
+// nullptr when `pattern` holds exactly one integer conversion (%d, %0Nd, %i,
+// %u, width <= 2 digits) and otherwise only literal text and %%; else the reason.
+const char* frame_pattern_error(const std::string& pattern) noexcept;
+std::string format_frame_index(const std::string& pattern, long long index);
+
+inline constexpr long long kMaxListedFrames = 10'000'000;
+
+}  // namespace handcap::platform
