@@ -21,6 +21,7 @@ option(HANDCAP_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(HANDCAP_WITH_LIBCAMERA "Build the libcamera source (needs libcamera 0.0.3)" ON)
 set(HANDCAP_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address;undefined' or 'thread'")
 
+include(GNUInstallDirs)
 include(cmake/HandcapOptions.cmake)
 
 find_program(HANDCAP_CCACHE ccache)
@@ -29,7 +30,14 @@ if(HANDCAP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+# Only core and imgproc are linked into handcap and the tests: imgcodecs and
+# videoio drag in ~200 shared libraries (GDAL, ffmpeg, GStreamer, ...) that
+# cost every process start ~0.5 s in the dynamic loader. Images are decoded by
+# platform/image (libpng, libjpeg); videoio lives in the plug-in
+# libhandcap_video.so (platform/CMakeLists.txt), loaded on first use.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
+find_package(PNG 1.6 REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)

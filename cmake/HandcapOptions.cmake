@@ -8,6 +8,11 @@ target_compile_options(handcap_options INTERFACE
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false positives inside Eigen/std::array at -O3.
   target_compile_options(handcap_options INTERFACE -Wno-maybe-uninitialized -Wno-array-bounds -Wno-stringop-overflow -Wno-restrict)
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64)$")
+    # GCC 12 for aarch64 (not x86-64) also sees a null dereference inside
+    # libstdc++'s vector<string> copy-assignment (engine/space/glove_data.cpp).
+    target_compile_options(handcap_options INTERFACE -Wno-null-dereference)
+  endif()
 endif()
 if(HANDCAP_WERROR)
   target_compile_options(handcap_options INTERFACE -Werror)

@@ -10,5 +10,5 @@ handcap_embed_file(${_embedded}/space.cpp space_json ${CMAKE_CURRENT_SOURCE_DIR}
 add_library(handcap_engine STATIC ${HANDCAP_ENGINE_SOURCES} ${_embedded}/hand_default.cpp ${_embedded}/space.cpp)
 target_include_directories(handcap_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handcap_engine
-  PUBLIC handcap_kernels handcap_platform Eigen3::Eigen ${OpenCV_LIBS} TBB::tbb nlohmann_json::nlohmann_json fmt::fmt
+  PUBLIC handcap_kernels handcap_platform Eigen3::Eigen opencv_core opencv_imgproc TBB::tbb nlohmann_json::nlohmann_json fmt::fmt
   PRIVATE handcap_options spdlog::spdlog)

@@ -8,12 +8,27 @@ file(GLOB HANDCAP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/uni
 add_library(handcap_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
 target_include_directories(handcap_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handcap_test_support PUBLIC handcap_engine GTest::gtest PRIVATE handcap_options)
+# Cross builds (toolchains/aarch64-linux-gnu.cmake): tests start the program from
+# a shell, which cannot exec a foreign binary, so they get a wrapper running it
+# through CMAKE_CROSSCOMPILING_EMULATOR (qemu-aarch64).
+set(HANDCAP_TEST_BINARY "$<TARGET_FILE:handcap>")
+if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+  list(JOIN CMAKE_CROSSCOMPILING_EMULATOR "' '" _handcap_emulator)
+  set(HANDCAP_TEST_BINARY ${CMAKE_CURRENT_BINARY_DIR}/handcap-emulated)
+  file(GENERATE OUTPUT ${HANDCAP_TEST_BINARY}
+    CONTENT "#!/bin/sh\nexec '${_handcap_emulator}' '$<TARGET_FILE:handcap>' \"$@\"\n"
+    FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+endif()
 target_compile_definitions(handcap_test_support PUBLIC
-  HANDCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HANDCAP_BINARY="$<TARGET_FILE:handcap>")
+  HANDCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HANDCAP_BINARY="${HANDCAP_TEST_BINARY}")
 
 add_executable(handcap_tests ${HANDCAP_TEST_SOURCES})
-target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_engine handcap_platform GTest::gtest_main handcap_options)
+# PNG::PNG: test_platform_image.cpp writes the PNG layouts the product does not.
+target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_engine handcap_platform GTest::gtest_main PNG::PNG handcap_options)
 add_dependencies(handcap_tests handcap)
+# The test binary loads the video plug-in from the build folder
+# (tests/support/test_support.cpp points platform/video at it).
+target_compile_definitions(handcap_test_support PRIVATE HANDCAP_VIDEO_PLUGIN_PATH="$<TARGET_FILE:handcap_video>")
 gtest_discover_tests(handcap_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120
   PROPERTIES TIMEOUT 300)
 

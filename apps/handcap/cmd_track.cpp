@@ -5,6 +5,8 @@
 #include "apps/handcap/tracker_options.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/track_loop.hpp"
+#include "engine/tracker/tracking_pipeline.hpp"
+#include "platform/terminal/signals.hpp"
 #include "platform/errors.hpp"
 #include "platform/terminal/progress.hpp"
 
@@ -14,7 +16,7 @@ namespace {
 struct TrackArgs {
   std::string input, source, hand, init, out = "-", overlay, pose_from;
   TrackerCliOptions tracker;
-  bool sequential = true;
+  bool sequential = false;
 };
 
 int run_track(TrackArgs& a) {
@@ -32,7 +34,20 @@ int run_track(TrackArgs& a) {
   writer.open(a.out, a.overlay, in.model, in.info.width, in.info.height, in.info.fps);
   platform::Progress progress("track", in.info.frame_count > 0 ? in.info.frame_count : 0);
   opts.progress = [&](long long done, long long) { progress.update(done); };
-  const TrackSummary s = track_sequential(in, a.tracker.space(), opts, writer);
+  platform::install_stop_signals();
+  opts.stop_requested = [] { return platform::stop_signalled(); };
+  TrackSummary s;
+  if (a.sequential) {
+    s = track_sequential(in, a.tracker.space(), opts, writer);
+  } else {
+    PipelineRunOptions run;
+    run.writer = &writer;
+    run.policy = in.info.live ? pipeline::OverloadPolicy::kLive : pipeline::OverloadPolicy::kReplay;
+    const PipelineRunResult r = track_pipelined(in, a.tracker.space(), opts, run);
+    s = r.summary;
+    if (r.report.frames_dropped > 0) spdlog::warn("{} frames dropped (live source faster than the tracker)", r.report.frames_dropped);
+    spdlog::debug("\n{}", pipeline::format_report(r.report));
+  }
   progress.finish();
   const bool closed = writer.close();
   spdlog::info("{} frames: {} ok, {} lost, {} no hand, {} bad; {:.2f} ms per frame (max {:.2f}), {:.1f} s", s.frames,
@@ -51,6 +66,7 @@ const RegisterCommand reg(
       sub.add_option("--init", a->init, "Initial state CSV (default: the sequence's init.csv; 'auto': automatic)");
       sub.add_option("--out", a->out, "Pose CSV to write, - for stdout")->capture_default_str();
       sub.add_option("--overlay", a->overlay, "Write the model drawn over the frames to this video (.mp4)");
+      sub.add_flag("--sequential", a->sequential, "Run the stages one after another on one thread (reference mode)");
       sub.add_option("--pose-from", a->pose_from, "Take the global pose of each frame from this pose CSV (articulation only)");
       a->tracker.add_to(sub);
       return [a] { return run_track(*a); };

@@ -7,11 +7,11 @@
 #include <map>
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/eval/overlay.hpp"
 #include "platform/errors.hpp"
+#include "platform/image/image_files.hpp"
 
 namespace handcap {
 
@@ -24,7 +24,11 @@ struct Series {
 };
 
 void write_png(const std::string& path, const cv::Mat& img, std::vector<std::string>& written) {
-  if (!cv::imwrite(path, img)) throw OutputError(path + ": cannot write PNG");
+  // SUB filter, Z_RLE, level 1: the settings of the imwrite call this replaced.
+  platform::image::PngWriteOptions png;
+  png.compression_level = 1;
+  png.fast = true;
+  platform::image::write_png_file(path, img, png);
   written.push_back(path);
 }
 
@@ -122,8 +126,12 @@ std::vector<std::string> write_figure3(const std::string& dir, const SequenceSpe
   for (int k = 0; k < count; ++k) {
     const size_t idx = static_cast<size_t>((estimate.size() - 1) * (k + 0.5) / count);
     const PoseRecord& r = estimate[idx];
-    cv::Mat grey = cv::imread(sequence.frame_path(r.frame), cv::IMREAD_GRAYSCALE);
-    if (grey.empty()) continue;
+    cv::Mat grey;
+    try {
+      grey = platform::image::read_grey_image_file(sequence.frame_path(r.frame));
+    } catch (const InputError&) {
+      continue;  // a missing or bad frame has no figure
+    }
     cv::Mat a, b;
     cv::cvtColor(grey, a, cv::COLOR_GRAY2BGR);
     b = a.clone();

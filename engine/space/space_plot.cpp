@@ -9,10 +9,10 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "platform/errors.hpp"
+#include "platform/image/image_files.hpp"
 
 namespace handcap::space {
 
@@ -85,7 +85,9 @@ class PngCanvas final : public Canvas {
     return cv::getTextSize(s, cv::FONT_HERSHEY_SIMPLEX, size / 22.0, 1, &baseline).width;
   }
   void save(const std::string& path) override {
-    if (!cv::imwrite(path, image_, {cv::IMWRITE_PNG_COMPRESSION, 9})) throw OutputError(path + ": cannot write the PNG");
+    platform::image::PngWriteOptions png;
+    png.compression_level = 9;
+    platform::image::write_png_file(path, image_, png);
   }
 
  private:

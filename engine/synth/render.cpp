@@ -4,12 +4,12 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
 #include "engine/io/hand_json.hpp"
 #include "platform/errors.hpp"
+#include "platform/image/image_files.hpp"
 #include "engine/io/sequence_json.hpp"
 #include "engine/model/kinematics.hpp"
 #include "engine/synth/synth.hpp"
@@ -122,10 +122,14 @@ void write_sequence(const std::string& out_dir, const HandModel& model, const Sy
                                           kernels::stream_key(mo.seed, static_cast<uint64_t>(f), 0x6e6f697365ull),
                                           blank_at(f));
       const std::string path = spec.frame_path(f);
-      if (!cv::imwrite(path, img, {cv::IMWRITE_PNG_COMPRESSION, 3})) {
+      try {
+        platform::image::PngWriteOptions png;
+        png.compression_level = 3;
+        platform::image::write_png_file(path, img, png);
+      } catch (const OutputError& e) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         failed = true;
-        failure = path + ": cannot write image";
+        failure = e.what();
       }
       const int now_done = ++done;
       if (progress) {

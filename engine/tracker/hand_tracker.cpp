@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 
 #include "engine/model/kinematics.hpp"
+#include "engine/synth/postures.hpp"
 
 namespace handcap {
 
@@ -45,7 +46,11 @@ void HandTracker::configure(const HandModel& model, const space::ConfigurationSp
   rasterizer_.configure(model_);
   usability_raster_.configure((width + kUsabilityScale - 1) / kUsabilityScale,
                               (height + kUsabilityScale - 1) / kUsabilityScale, false);
+  const JointAngles& open = synth::open_posture();
+  finder_.configure(model_, is_left_hand(model_) ? mirrored_joints(open) : open, params_.auto_init);
   initialised_ = false;
+  have_good_ = false;
+  lost_run_ = 0;
 }
 
 void HandTracker::reset(const Pose& pose, const JointAngles& joints) noexcept {
@@ -55,6 +60,13 @@ void HandTracker::reset(const Pose& pose, const JointAngles& joints) noexcept {
   have_velocity_ = false;
   initialised_ = true;
   n_extra_ = 0;
+  lost_run_ = 0;
+}
+
+void HandTracker::start_searching() noexcept {
+  initialised_ = false;
+  have_good_ = false;
+  lost_run_ = 0;
 }
 
 void HandTracker::begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept {
@@ -213,13 +225,82 @@ void HandTracker::hold_frame(uint64_t frame, TrackStatus status, FrameResult& ou
   have_velocity_ = false;
 }
 
-TrackStatus HandTracker::track(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept {
+void HandTracker::run_passes(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept {
   begin_frame(maps, frame);
   do {
     pose_step(maps);
     weighting_step();
   } while (resampling_step());
   finish_frame(out);
+}
+
+TrackStatus HandTracker::search(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept {
+  likelihood_.prepare_frame(maps);
+  if (maps.silhouette_area >= kMinSilhouettePixels) {
+    // Candidate postures placed on the silhouette: the open hand (the
+    // automatic initialisation) and, after a loss, the last good posture; the
+    // best fit seeds a full divide-and-conquer pass, accepted when its
+    // estimate explains the silhouette.
+    FoundHand best;
+    const JointAngles* best_joints = nullptr;
+    FoundHand found;
+    finder_.find_open_hand(maps, likelihood_, 0, found);
+    best = found;
+    best_joints = &finder_.open_joints();
+    if (have_good_) {
+      finder_.fit(maps, last_good_joints_, likelihood_, 0, found);
+      if (found.iou > best.iou) {
+        best = found;
+        best_joints = &last_good_joints_;
+      }
+    }
+    const bool open_hand = best_joints == &finder_.open_joints() && best.iou >= params_.auto_init.min_iou;
+    if (open_hand || (have_good_ && best.iou >= params_.auto_init.reacquire_iou)) {
+      const JointAngles joints = *best_joints;
+      reset(best.pose, joints);
+      run_passes(maps, frame, out);
+      if (out.status == TrackStatus::kOk && out.score >= params_.auto_init.accept_iou) {
+        last_good_pose_ = out.pose;
+        last_good_joints_ = out.joints;
+        have_good_ = true;
+        return out.status;
+      }
+      initialised_ = false;
+    }
+  }
+  hold_frame(frame, TrackStatus::kSearching, out);
+  return out.status;
+}
+
+bool HandTracker::start_frame(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept {
+  if (!initialised_) {
+    search(maps, frame, out);
+    return false;
+  }
+  begin_frame(maps, frame);
+  return true;
+}
+
+void HandTracker::end_frame(FrameResult& out) noexcept {
+  finish_frame(out);
+  if (out.status == TrackStatus::kOk) {
+    lost_run_ = 0;
+    last_good_pose_ = out.pose;
+    last_good_joints_ = out.joints;
+    have_good_ = true;
+  } else if (++lost_run_ >= params_.search_after_lost && params_.search_after_lost > 0) {
+    initialised_ = false;  // the next frame searches
+  }
+}
+
+TrackStatus HandTracker::track(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept {
+  if (start_frame(maps, frame, out)) {
+    do {
+      pose_step(maps);
+      weighting_step();
+    } while (resampling_step());
+    end_frame(out);
+  }
   return out.status;
 }
 

@@ -27,6 +27,7 @@
 #include "engine/io/pose_csv.hpp"
 #include "engine/pose/palm_pose_estimator.hpp"
 #include "engine/space/configuration_space.hpp"
+#include "engine/tracker/auto_init.hpp"
 #include "kernels/edges/edge_maps.hpp"
 
 namespace handcap {
@@ -41,6 +42,11 @@ struct TrackerParams {
   double velocity_damping = 0.7;  // constant-velocity prediction of the global pose (0: none)
   double joint_velocity = 0.0;    // constant-velocity prediction of the joint angles (0: none; measured: it amplifies noise)
   double lost_iou = 0.45;         // silhouette IoU below this: the frame is marked lost
+  AutoInitParams auto_init;
+  // Loss handling (beyond the paper): after this many lost / hand-less frames
+  // in a row the tracker searches again, first from the last good state
+  // re-placed on the silhouette, then for an open hand (0: never).
+  int search_after_lost = 3;
   bool branch_by_likelihood = true;  // tilt ambiguity: compare both branches with the full-hand likelihood
   double branch_margin = 0.0;     // nats the other branch must win by
 };
@@ -80,18 +86,26 @@ class HandTracker {
   // threads: concurrency of the weighting arena (>= 1).
   void configure(const HandModel& model, const space::ConfigurationSpace& space, int width, int height,
                  const TrackerParams& params, int threads);
+  // Starts from a known hand state (init.csv).
   void reset(const Pose& pose, const JointAngles& joints) noexcept;
+  // Starts without one: frames are searched for an open hand (auto_init.hpp).
+  void start_searching() noexcept;
   bool initialised() const noexcept { return initialised_; }
 
-  // The whole per-frame loop. No allocation.
+  // The whole per-frame loop, with the search while not initialised and the
+  // loss handling. No allocation.
   TrackStatus track(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
 
   // The same loop as stages (the pipeline calls them in this order):
-  void begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept;  // prepare + predict
+  //   if (start_frame(maps, f, out)) { do { pose_step(maps); weighting_step(); } while (resampling_step());
+  //                                    end_frame(out); }
+  // start_frame returns false when the frame was handled whole (searching, or
+  // a re-initialisation that ran its own passes): `out` is then final.
+  bool start_frame(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
   void pose_step(const kernels::EdgeMaps& maps) noexcept;                     // (1) of the current pass
   void weighting_step() noexcept;                                             // (2) propose + weigh
   bool resampling_step() noexcept;   // estimate, resample, refine, tips; true: another pass follows
-  void finish_frame(FrameResult& out) noexcept;
+  void end_frame(FrameResult& out) noexcept;
   // A frame that could not be processed: the estimate is held.
   void hold_frame(uint64_t frame, TrackStatus status, FrameResult& out) noexcept;
 
@@ -108,7 +122,11 @@ class HandTracker {
   tbb::task_arena& arena() noexcept { return *arena_; }
 
  private:
+  void begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept;  // prepare + predict
+  void finish_frame(FrameResult& out) noexcept;
   void collect_extra_points() noexcept;
+  void run_passes(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
+  TrackStatus search(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
   // Silhouette IoU of an estimate (its log-likelihood too).
   double silhouette_iou(const Pose& pose, const JointAngles& joints, double& log_likelihood) noexcept;
 
@@ -136,6 +154,11 @@ class HandTracker {
   std::array<ExtraPoint, kFingers> extra_{};
   int n_extra_ = 0;
   PoseResult palm_result_;
+  HandFinder finder_;
+  int lost_run_ = 0;
+  bool have_good_ = false;
+  Pose last_good_pose_;
+  JointAngles last_good_joints_{};
   const std::vector<PoseRecord>* given_poses_ = nullptr;
 };
 

@@ -1,10 +1,10 @@
 #include "engine/tracker/result_writer.hpp"
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "engine/eval/overlay.hpp"
 #include "platform/errors.hpp"
+#include "platform/video/video_io.hpp"
 
 namespace handcap {
 
@@ -20,10 +20,11 @@ void ResultWriter::open(const std::string& csv_path, const std::string& overlay_
   ok_ = true;
   record_.status.reserve(32);
   if (!overlay_path.empty()) {
-    video_ = std::make_unique<cv::VideoWriter>();
-    const int fourcc = cv::VideoWriter::fourcc('m', 'p', '4', 'v');
-    if (!video_->open(overlay_path, cv::CAP_FFMPEG, fourcc, fps > 0 ? fps : 30.0, cv::Size(width, height), true))
-      throw OutputError(overlay_path + ": cannot open the overlay video for writing (FFMPEG backend, mp4v)");
+    video_ = platform::video::make_video_writer();
+    std::string error;
+    if (!video_->open(overlay_path, fps > 0 ? fps : 30.0, width, height, error))
+      throw OutputError(overlay_path + ": cannot open the overlay video for writing (" + error + ")");
+    overlay_bgr_.create(height, width, CV_8UC3);
   }
 }
 
@@ -34,16 +35,16 @@ bool ResultWriter::write(const FrameResult& r, const kernels::GreyView* image, d
   record_.score = r.score;
   record_.status.assign(status_text(r.status));
   if (!csv_.write(record_, &r.keypoints, latency_ms)) ok_ = false;
-  if (video_ && image && !image->empty()) {
+  // A frame of another size than opened is dropped, as the encoder would.
+  if (video_ && image && !image->empty() && image->width == overlay_bgr_.cols && image->height == overlay_bgr_.rows) {
     try {
       cv::Mat grey(image->height, image->width, CV_8UC1, const_cast<uint8_t*>(image->data),
                    static_cast<size_t>(image->stride));
-      cv::Mat bgr;
-      cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+      cv::cvtColor(grey, overlay_bgr_, cv::COLOR_GRAY2BGR);  // in place when the size matches
       const cv::Scalar colour = r.status == TrackStatus::kOk ? cv::Scalar(40, 220, 40) : cv::Scalar(40, 40, 230);
       if (r.status != TrackStatus::kSearching && r.status != TrackStatus::kNoHand)
-        draw_model_overlay(bgr, model_, r.pose, r.joints, colour, 1);
-      video_->write(bgr);
+        draw_model_overlay(overlay_bgr_, model_, r.pose, r.joints, colour, 1);
+      if (!video_->write_bgr(overlay_bgr_.data, static_cast<std::ptrdiff_t>(overlay_bgr_.step[0]))) ok_ = false;
     } catch (...) {
       ok_ = false;
     }
@@ -53,11 +54,7 @@ bool ResultWriter::write(const FrameResult& r, const kernels::GreyView* image, d
 
 bool ResultWriter::close() noexcept {
   if (video_) {
-    try {
-      video_->release();
-    } catch (...) {
-      ok_ = false;
-    }
+    if (!video_->close()) ok_ = false;
     video_.reset();
   }
   if (!csv_.close()) ok_ = false;

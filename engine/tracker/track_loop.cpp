@@ -26,9 +26,11 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
   frame.allocate(w, h);
   HandTracker tracker;
   tracker.configure(in.model, space, w, h, options.params, options.threads);
-  if (!in.init) throw InputError("no initial hand state (init.csv) given");
   tracker.set_given_poses(options.given_poses);
-  tracker.reset(in.init->pose, in.init->joints);
+  if (in.init)
+    tracker.reset(in.init->pose, in.init->joints);
+  else
+    tracker.start_searching();  // automatic initialisation
 
   TrackSummary sum;
   FrameResult result;

@@ -18,7 +18,8 @@ struct TrackSummary {
   long long frames = 0;   // rows written
   long long ok = 0, lost = 0, no_hand = 0, bad = 0, searching = 0, pose_failed = 0;
   double wall_seconds = 0;
-  double track_ms_mean = 0;  // per frame: edges + tracker
+  // Per frame: edges + tracker (sequential), or capture to output (pipeline).
+  double track_ms_mean = 0;
   double track_ms_max = 0;
   bool output_ok = true;
   bool interrupted = false;

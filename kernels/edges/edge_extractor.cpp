@@ -56,11 +56,12 @@ int median_bin(const std::array<uint32_t, 256>& histogram, uint64_t total) noexc
   return 255;
 }
 
-bool maps_fit(const EdgeMaps& m, int width, int height, float max_distance) noexcept {
+bool maps_fit(const EdgeMaps& m, int width, int height, float max_distance, bool distance_maps) noexcept {
   const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  const std::size_t nd = distance_maps ? n : 0;
   return m.width == width && m.height == height && m.max_distance == max_distance && m.smooth.size() == n && m.gx.size() == n && m.gy.size() == n &&
-         m.magnitude.size() == n && m.edge.size() == n && m.silhouette.size() == n && m.distance.size() == n &&
-         m.nearest.size() == n;
+         m.magnitude.size() == n && m.edge.size() == n && m.silhouette.size() == n && m.distance.size() == nd &&
+         m.nearest.size() == nd;
 }
 
 }  // namespace
@@ -91,6 +92,12 @@ void EdgeExtractor::configure(int width, int height, const EdgeParams& params) {
 void EdgeExtractor::prepare(EdgeMaps& maps) const {
   maps.max_distance = params_.max_distance;
   maps.allocate(width_, height_);
+  if (!params_.distance_transform) {
+    // Without the transform the distance maps are never read or written (2.4 MB
+    // per 640x480 frame slot saved).
+    std::vector<float>().swap(maps.distance);
+    std::vector<int32_t>().swap(maps.nearest);
+  }
 }
 
 EdgeExtractor::Background EdgeExtractor::estimate_background(const GreyView& image) noexcept {
@@ -144,7 +151,7 @@ uint8_t EdgeExtractor::silhouette_threshold(const GreyView& image, const Backgro
 EdgeStatus EdgeExtractor::process(const GreyView& image, EdgeMaps& out) noexcept {
   if (!configured_) return EdgeStatus::kNotConfigured;
   if (image.empty() || image.width != width_ || image.height != height_ || image.stride < image.width ||
-      !maps_fit(out, width_, height_, params_.max_distance))
+      !maps_fit(out, width_, height_, params_.max_distance, params_.distance_transform))
     return EdgeStatus::kBadSize;
   const bool simd = path_ == KernelPath::kSimd;
   const int W = width_;

@@ -57,7 +57,7 @@ struct EdgeParams {
   int edge_low_min = 12;
   int edge_high_min = 24;
   // Distance transform (step 6): cap in px, in [1, kMaxDistanceCap]. Off:
-  // `distance` stays capped and `nearest` -1 everywhere (nearest-edge ICP needs it on).
+  // prepare() leaves `distance` and `nearest` empty (nearest-edge ICP needs it on).
   float max_distance = 32.f;
   bool distance_transform = true;
 };

@@ -78,8 +78,8 @@ class FrameSource {
 };
 
 // "dir:PATTERN" (printf pattern like frames/%06d.png over 0..N-1 until the first missing index, or
-//  a glob like frames/*.png sorted), "file:PATH" (video via cv::VideoCapture, FFMPEG/GStreamer
-//  backends), "v4l2:/dev/videoN", "libcamera" or "libcamera:ID". Throws InputError (bad spec) /
+//  a glob like frames/*.png sorted), "file:PATH" (video through the plug-in libhandcap_video.so:
+//  OpenCV videoio, FFMPEG/GStreamer backends), "v4l2:/dev/videoN", "libcamera" or "libcamera:ID". Throws InputError (bad spec) /
 //  DeviceError (missing device: "v4l2:/dev/video99: no such device" style).
 std::unique_ptr<FrameSource> open_source(const std::string& spec, const SourceOptions& options = {});
 

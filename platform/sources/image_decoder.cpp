@@ -7,9 +7,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-
 #include "platform/sources/bad_frame_reasons.hpp"
 
 namespace handcap::platform {
@@ -23,6 +20,20 @@ struct FdCloser {
     if (fd >= 0) ::close(fd);
   }
 };
+
+// The catalogue reason for a codec failure after the header checks passed.
+const char* reason_for(image::CodecStatus status) noexcept {
+  switch (status) {
+    case image::CodecStatus::kSizeMismatch: return reason::kDecoderSize;
+    case image::CodecStatus::kUnsupported: return reason::kUnsupportedLayout;
+    case image::CodecStatus::kNotAnImage: return reason::kNotAnImage;
+    case image::CodecStatus::kOk:
+    case image::CodecStatus::kCorruptData:
+    case image::CodecStatus::kBadArgument:
+    case image::CodecStatus::kOutOfMemory: break;
+  }
+  return reason::kCorruptData;
+}
 
 // Upper bound for probing a file whose frame size is not yet known.
 constexpr size_t kMaxProbeBytes = size_t{256} << 20;
@@ -70,6 +81,7 @@ void GreyFrameDecoder::configure(int width, int height, bool reserve_file_buffer
   max_file_bytes_ = size_t{16} * static_cast<size_t>(width) * static_cast<size_t>(height) + (size_t{1} << 20);
   bytes_.clear();
   if (reserve_file_buffer) bytes_.reserve(max_file_bytes_);
+  codec_.configure(width);
 }
 
 FrameStatus GreyFrameDecoder::decode_file(const char* path, uint8_t* dst, const char*& why) noexcept {
@@ -89,23 +101,9 @@ FrameStatus GreyFrameDecoder::decode_memory(const uint8_t* data, size_t size, ui
     why = r;
     return FrameStatus::kBadFrame;
   }
-  try {
-    // Headers over borrowed memory: neither Mat allocates. imdecode writes into
-    // `frame` in place because its size and type already match (Mat::create is
-    // then a no-op); anything else means the codec disagreed with the header.
-    const cv::Mat encoded(1, static_cast<int>(size), CV_8UC1, const_cast<uint8_t*>(data));
-    cv::Mat frame(height_, width_, CV_8UC1, dst);
-    cv::imdecode(encoded, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION, &frame);
-    if (frame.empty()) {
-      why = reason::kCorruptData;
-      return FrameStatus::kBadFrame;
-    }
-    if (frame.data != dst || frame.cols != width_ || frame.rows != height_ || frame.type() != CV_8UC1) {
-      why = reason::kDecoderSize;
-      return FrameStatus::kBadFrame;
-    }
-  } catch (...) {
-    why = reason::kCorruptData;
+  const image::CodecResult decoded = codec_.decode(data, size, {dst, width_, height_, width_});
+  if (!decoded.ok()) {
+    why = reason_for(decoded.status);
     return FrameStatus::kBadFrame;
   }
   why = "";

@@ -4,16 +4,19 @@
 //      than the frame size can justify are refused before reading);
 //   2. the header is checked (probe_image_header: absurd sizes, other sizes,
 //      16-bit) and the container for truncation (check_image_complete);
-//   3. OpenCV decodes (cv::imdecode, IMREAD_GRAYSCALE: colour is converted to
-//      grey by the codec) straight into the caller's frame buffer.
-// The only per-frame allocations left are OpenCV's own codec state (imdecode
-// creates a decoder object per call); the byte buffer and the frame are reused.
+//   3. platform/image's GreyDecoder (libpng, libjpeg-turbo, PNM/BMP readers)
+//      decodes straight into the caller's frame buffer, colour converted to
+//      grey as cvtColor(BGR2GRAY) does (JPEG: its luma plane).
+// Per-frame allocations: none for PNG, PNM and BMP (libpng works in the
+// decoder's arena); libjpeg's per-image working memory for JPEG (see
+// platform/image/image_codecs.hpp). The byte buffer and the frame are reused.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
+#include "platform/image/image_codecs.hpp"
 #include "platform/sources/frame_source.hpp"
 #include "platform/sources/image_header.hpp"
 
@@ -21,7 +24,8 @@ namespace handcap::platform {
 
 class GreyFrameDecoder {
  public:
-  // Sizes the byte buffer for frames of width x height (allocates). A decoder
+  // Sizes the byte buffer and the codec's scratch for frames of width x height
+  // (allocates; throws std::bad_alloc). A decoder
   // that only decodes memory (MJPEG capture buffers) needs no file buffer.
   void configure(int width, int height, bool reserve_file_buffer = true);
 
@@ -40,6 +44,7 @@ class GreyFrameDecoder {
   int width_ = 0, height_ = 0;
   size_t max_file_bytes_ = 0;
   std::vector<uint8_t> bytes_;  // capacity reserved in configure(), resized within it per file
+  image::GreyDecoder codec_;    // scratch sized in configure()
 };
 
 // Reads a whole regular file into `out` (at most `max_bytes`). Returns nullptr

@@ -85,7 +85,12 @@ FrameStatus MemorySource::read(uint8_t* dst, FrameMeta& meta) noexcept {
   }
   meta.capture_ns = pacer_.paced() ? pacer_.wait(next_) : steady_now_ns();
   meta.index = next_;
-  const auto slot = static_cast<size_t>(next_ % n);
+  size_t slot = static_cast<size_t>(next_ % n);
+  if (ping_pong_ && n > 1) {
+    const long long period = 2 * n - 2;
+    const long long p = next_ % period;
+    slot = static_cast<size_t>(p < n ? p : period - p);
+  }
   ++next_;
   if (const char* why = statuses_[slot]) {
     meta.status = FrameStatus::kBadFrame;

@@ -26,6 +26,9 @@ class MemorySource final : public FrameSource {
   void set_paced(bool paced) noexcept { paced_ = paced; }
   // Play the frames this many times (>= 1); indices keep counting.
   void set_repeat(long long times) noexcept { repeat_ = times < 1 ? 1 : times; }
+  // Repeats play back and forth (0..n-1, n-2..1, 0..) instead of restarting,
+  // so a long replay of a motion stays continuous (soak tests of a tracker).
+  void set_ping_pong(bool on) noexcept { ping_pong_ = on; }
 
   size_t size() const noexcept { return statuses_.size(); }
   int width() const noexcept { return width_; }
@@ -47,6 +50,7 @@ class MemorySource final : public FrameSource {
   double fps_;
   bool paced_ = false;
   long long repeat_ = 1;
+  bool ping_pong_ = false;
   std::vector<uint8_t> pixels_;      // frame i at i * frame_bytes_ (bad frames hold zeros)
   std::vector<const char*> statuses_;  // nullptr: good frame, else the bad-frame reason
   long long next_ = 0;

@@ -1,14 +1,14 @@
-// Frames of a video file through cv::VideoCapture (FFMPEG backend, GStreamer as
-// the fallback), converted to grey into the caller's buffer.
+// Frames of a video file through the video plug-in (platform/video: OpenCV
+// videoio in libhandcap_video.so, FFMPEG backend, GStreamer as the fallback),
+// converted to grey into the caller's buffer.
 #pragma once
 
+#include <memory>
 #include <string>
-
-#include <opencv2/core.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "platform/clock/monotonic_clock.hpp"
 #include "platform/sources/frame_source.hpp"
+#include "platform/video/video_plugin_api.hpp"
 
 namespace handcap::platform {
 
@@ -17,9 +17,11 @@ class VideoFileSource final : public FrameSource {
   explicit VideoFileSource(std::string path, SourceOptions options = {});
   ~VideoFileSource() override { stop(); }
 
-  // Opens the file and decodes frame 0 to learn the true size (kept for the
-  // first read()). Throws InputError: "file:clip.mp4: no such file",
-  // "file:clip.mp4: cannot open (no FFMPEG/GStreamer demuxer accepted it)".
+  // Loads the video plug-in (first use in the process), opens the file and
+  // decodes frame 0 to learn the true size (kept for the first read()).
+  // Throws InputError: "file:clip.mp4: no such file", "file:clip.mp4: cannot
+  // open (no FFMPEG/GStreamer demuxer accepted it)"; DeviceError when the
+  // plug-in is missing ("video support (libhandcap_video.so) not found ...").
   SourceInfo configure() override;
   void start() override;
   FrameStatus read(uint8_t* dst, FrameMeta& meta) noexcept override;
@@ -31,15 +33,14 @@ class VideoFileSource final : public FrameSource {
  private:
   std::string path_;
   SourceOptions options_;
-  cv::VideoCapture capture_;
-  cv::Mat decoded_;  // the backend's frame, reused (same size every frame)
+  std::unique_ptr<video::VideoReader> reader_;  // created by the plug-in, owned here
+  bool opened_ = false;
   std::string backend_;
   int width_ = 0, height_ = 0;
   double fps_ = 30.0;
-  bool first_pending_ = false;  // frame 0 decoded in configure() not yet delivered
   bool ended_ = false;
   long long next_ = 0;
-  int consecutive_errors_ = 0;  // decoder exceptions in a row; the stream ends after kMaxDecodeErrors
+  int consecutive_errors_ = 0;  // decoder failures in a row; the stream ends after kMaxDecodeErrors
   static constexpr int kMaxDecodeErrors = 30;
   FramePacer pacer_;
 };

@@ -10,7 +10,19 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "platform/video/video_io.hpp"
+
 namespace handcap::test {
+
+namespace {
+// The test binary lives in tests/, the video plug-in next to handcap: point
+// the loader at the build's plug-in before any test runs (HANDCAP_VIDEO_PLUGIN
+// in the environment still wins, as for the program).
+[[maybe_unused]] const bool kVideoPluginPathSet = [] {
+  platform::video::set_video_plugin_path(HANDCAP_VIDEO_PLUGIN_PATH);
+  return true;
+}();
+}  // namespace
 
 TempDir::TempDir() {
   std::string templ = (std::filesystem::temp_directory_path() / "handcap-test-XXXXXX").string();

@@ -12,13 +12,13 @@
 
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "platform/sources/bad_frame_reasons.hpp"
 #include "platform/sources/image_header.hpp"
 #include "platform/sources/image_list_source.hpp"
 #include "tests/support/test_support.hpp"
+#include "tests/unit/test_image_encoders.hpp"
 
 using namespace handcap;
 using namespace handcap::platform;
@@ -34,11 +34,7 @@ cv::Mat grey_frame(int seed, int w = kW, int h = kH) {
   return m;
 }
 
-std::string encode(const cv::Mat& m, const std::string& ext, std::vector<int> params = {}) {
-  std::vector<uint8_t> bytes;
-  EXPECT_TRUE(cv::imencode(ext, m, bytes, params));
-  return std::string(bytes.begin(), bytes.end());
-}
+std::string encode(const cv::Mat& m, const std::string& ext) { return test::encode_image(m, ext); }
 
 uint32_t crc32(const uint8_t* data, size_t n) {
   uint32_t c = 0xffffffffu;
@@ -183,7 +179,7 @@ TEST(PlatformBadFrames, EachCaseIsReportedAndTheNextGoodFrameIsRead) {
   std::vector<std::string> paths;
   for (size_t i = 0; i <= cases.size(); ++i) {
     paths.push_back(tmp.file(fmt::format("good{:02d}.png", i)));
-    cv::imwrite(paths.back(), grey_frame(static_cast<int>(i)));
+    test::write_file(paths.back(), encode(grey_frame(static_cast<int>(i)), ".png"));
     if (i == cases.size()) break;
     paths.push_back(tmp.file(fmt::format("case{:02d}.png", i)));
     cases[i].make(paths.back());

@@ -1,5 +1,5 @@
 // File and memory sources: dir: (printf pattern, glob, folder), explicit image
-// lists, file: video through cv::VideoCapture, MemorySource, open_source
+// lists, file: video through the video plug-in, MemorySource, open_source
 // errors, and the monotonic clock helpers.
 #include <gtest/gtest.h>
 
@@ -11,15 +11,15 @@
 
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "platform/clock/monotonic_clock.hpp"
 #include "platform/errors.hpp"
+#include "platform/image/image_files.hpp"
 #include "platform/sources/bad_frame_reasons.hpp"
 #include "platform/sources/image_list_source.hpp"
 #include "platform/sources/memory_source.hpp"
 #include "platform/sources/video_file_source.hpp"
+#include "platform/video/video_io.hpp"
 #include "tests/support/test_support.hpp"
 #include "tests/unit/test_platform_alloc.hpp"
 
@@ -37,6 +37,8 @@ cv::Mat test_frame(int i, int w = kW, int h = kH) {
     for (int x = 0; x < w; ++x) m.at<uint8_t>(y, x) = static_cast<uint8_t>(x * 4 + y * 2 + i * 9);
   return m;
 }
+
+void write_png(const std::string& path, const cv::Mat& image) { platform::image::write_png_file(path, image); }
 
 bool same(const std::vector<uint8_t>& frame, const cv::Mat& expected) {
   return std::equal(frame.begin(), frame.end(), expected.data);
@@ -71,7 +73,7 @@ std::string input_error(const std::function<void()>& f) {
 TEST(PlatformSources, DirPatternReadsThePngSequenceInOrderThenEnds) {
   test::TempDir tmp;
   std::filesystem::create_directories(tmp.file("frames"));
-  for (int i = 0; i < 5; ++i) cv::imwrite(tmp.file("frames/" + fmt::format("{:06d}", i) + ".png"), test_frame(i));
+  for (int i = 0; i < 5; ++i) write_png(tmp.file("frames/" + fmt::format("{:06d}", i) + ".png"), test_frame(i));
   SourceOptions o;
   o.fps = 25;
   auto src = open_source("dir:" + tmp.file("frames/%06d.png"), o);
@@ -96,10 +98,10 @@ TEST(PlatformSources, DirPatternReadsThePngSequenceInOrderThenEnds) {
 
 TEST(PlatformSources, DirPatternStopsAtTheFirstMissingIndexAndMayStartAtOne) {
   test::TempDir tmp;
-  for (int i : {0, 1, 2, 4}) cv::imwrite(tmp.file(fmt::format("f{}.png", i)), test_frame(i));
+  for (int i : {0, 1, 2, 4}) write_png(tmp.file(fmt::format("f{}.png", i)), test_frame(i));
   EXPECT_EQ(expand_frame_spec(tmp.file("f%d.png")).size(), 3u);
   test::TempDir ffmpeg_style;
-  for (int i = 1; i <= 3; ++i) cv::imwrite(ffmpeg_style.file(fmt::format("{:04d}.png", i)), test_frame(i));
+  for (int i = 1; i <= 3; ++i) write_png(ffmpeg_style.file(fmt::format("{:04d}.png", i)), test_frame(i));
   const auto paths = expand_frame_spec(ffmpeg_style.file("%04d.png"));
   ASSERT_EQ(paths.size(), 3u);
   EXPECT_EQ(paths.front(), ffmpeg_style.file("0001.png"));
@@ -107,9 +109,9 @@ TEST(PlatformSources, DirPatternStopsAtTheFirstMissingIndexAndMayStartAtOne) {
 
 TEST(PlatformSources, DirGlobAndFolderAreSortedByName) {
   test::TempDir tmp;
-  cv::imwrite(tmp.file("b.png"), test_frame(1));
-  cv::imwrite(tmp.file("a.png"), test_frame(0));
-  cv::imwrite(tmp.file("c.png"), test_frame(2));
+  write_png(tmp.file("b.png"), test_frame(1));
+  write_png(tmp.file("a.png"), test_frame(0));
+  write_png(tmp.file("c.png"), test_frame(2));
   test::write_file(tmp.file("notes.txt"), "not a frame");
   for (const std::string& spec : {"dir:" + tmp.file("*.png"), "dir:" + tmp.path()}) {
     auto src = open_source(spec);
@@ -139,8 +141,8 @@ TEST(PlatformSources, DirSpecErrorsNameTheSpecAndTheReason) {
 
 TEST(PlatformSources, ImageListLearnsTheSizeFromTheFirstReadableFrame) {
   test::TempDir tmp;
-  cv::imwrite(tmp.file("1.png"), test_frame(1));
-  cv::imwrite(tmp.file("2.png"), test_frame(2));
+  write_png(tmp.file("1.png"), test_frame(1));
+  write_png(tmp.file("2.png"), test_frame(2));
   ImageListSource src({tmp.file("0.png"), tmp.file("1.png"), tmp.file("2.png")}, 30);
   const SourceInfo info = src.configure();
   EXPECT_EQ(info.width, kW);
@@ -164,7 +166,7 @@ TEST(PlatformSources, PacedReplayStampsFramesWithTheirDueTimes) {
   std::vector<std::string> paths;
   for (int i = 0; i < 4; ++i) {
     paths.push_back(tmp.file(fmt::format("{}.png", i)));
-    cv::imwrite(paths.back(), test_frame(i));
+    write_png(paths.back(), test_frame(i));
   }
   SourceOptions o;
   o.paced = true;
@@ -189,13 +191,15 @@ TEST(PlatformSources, Mp4ThroughFileSpecGivesEveryFrameInOrder) {
     const std::string path = tmp.file("clip.mp4");
     const int w = 96, h = 64;
     {
-      cv::VideoWriter writer(path, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), 30.0, cv::Size(w, h), true);
-      ASSERT_TRUE(writer.isOpened()) << "OpenCV cannot write mp4v here";
+      auto writer = video::make_video_writer();
+      std::string error;
+      ASSERT_TRUE(writer->open(path, 30.0, w, h, error)) << "the video plug-in cannot write mp4v here: " << error;
       for (int i = 0; i < frames; ++i) {
         // Colour frames whose grey level encodes the index (4 levels apart).
         cv::Mat bgr(h, w, CV_8UC3, cv::Scalar(20 + 3 * i, 20 + 3 * i, 20 + 3 * i));
-        writer.write(bgr);
+        ASSERT_TRUE(writer->write_bgr(bgr.data, static_cast<std::ptrdiff_t>(bgr.step[0])));
       }
+      ASSERT_TRUE(writer->close());
     }
     auto src = open_source("file:" + path);
     const SourceInfo info = src->configure();
@@ -285,7 +289,7 @@ TEST(PlatformSources, MemorySourcePreloadsAnotherSourceAndPaces) {
   std::vector<std::string> paths;
   for (int i = 0; i < 3; ++i) {
     paths.push_back(tmp.file(fmt::format("{}.png", i)));
-    cv::imwrite(paths.back(), test_frame(i));
+    write_png(paths.back(), test_frame(i));
   }
   paths.insert(paths.begin() + 1, tmp.file("missing.png"));
   ImageListSource files(paths, 100.0);

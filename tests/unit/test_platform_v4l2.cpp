@@ -18,10 +18,10 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "platform/clock/monotonic_clock.hpp"
 #include "platform/errors.hpp"
+#include "platform/image/image_files.hpp"
 #include "platform/sources/bad_frame_reasons.hpp"
 #include "platform/v4l2/v4l2_devices.hpp"
 #include "platform/v4l2/v4l2_source.hpp"
@@ -351,8 +351,7 @@ class FakeV4l2Device final : public V4l2Io {
       cv::Mat grey(height, width, CV_8UC1);
       for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x) grey.at<uint8_t>(y, x) = luma(x / 8 * 8, y / 8 * 8, frame);
-      std::vector<uint8_t> jpeg;
-      cv::imencode(".jpg", grey, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
+      std::vector<uint8_t> jpeg = platform::image::encode_jpeg(grey, {95});
       if (corrupt_jpeg_frames.count(frame)) jpeg.resize(jpeg.size() / 2);
       std::memcpy(buf.data(), jpeg.data(), jpeg.size());
       std::fill(buf.begin() + static_cast<std::ptrdiff_t>(jpeg.size()), buf.begin() + static_cast<std::ptrdiff_t>(jpeg.size()) + 64, 0);

@@ -3,13 +3,13 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "engine/io/hand_json.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
 #include "engine/model/kinematics.hpp"
 #include "engine/synth/synth.hpp"
+#include "platform/sources/image_header.hpp"
 #include "tests/support/test_support.hpp"
 
 using namespace handcap;
@@ -48,10 +48,17 @@ TEST(Synth, FolderFollowsTheSpec) {
   EXPECT_EQ(init[0].frame, 0);
   EXPECT_NEAR(init[0].pose.tx, truth[0].pose.tx, 1e-3);
   for (int i = 0; i < 6; ++i) {
-    const cv::Mat img = cv::imread(spec.frame_path(i), cv::IMREAD_UNCHANGED);
-    ASSERT_FALSE(img.empty());
-    EXPECT_EQ(img.type(), CV_8UC1);
-    EXPECT_EQ(img.cols, 160);
+    // An 8-bit grey PNG of the motion's size, complete up to IEND.
+    const std::string png = test::read_file(spec.frame_path(i));
+    const auto* bytes = reinterpret_cast<const uint8_t*>(png.data());
+    platform::ImageHeader header;
+    ASSERT_EQ(platform::probe_image_header(bytes, png.size(), header), nullptr) << spec.frame_path(i);
+    EXPECT_EQ(platform::check_image_complete(header, bytes, png.size()), nullptr);
+    EXPECT_EQ(header.kind, platform::ImageKind::kPng);
+    EXPECT_EQ(header.channels, 1);
+    EXPECT_EQ(header.bit_depth, 8);
+    EXPECT_EQ(header.width, 160);
+    EXPECT_EQ(header.height, 120);
     EXPECT_TRUE(within_limits(m, truth[i].joints, 1e-3));
   }
 }

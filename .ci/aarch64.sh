@@ -1,0 +1,176 @@
+#!/usr/bin/env bash
+# CI job: cross-compile handcap for aarch64 and run the unit tests under
+# user-mode QEMU (see docs/cross-build.md).
+#
+# Runs as root on a fresh Debian 12 amd64 machine with only Debian's archive
+# reachable. The arm64 -dev packages cannot be installed beside the amd64 ones
+# the native build uses (libopencv-dev:arm64 would remove ~30 amd64 packages),
+# so everything happens in a throw-away bookworm chroot made with mmdebstrap:
+#   1. chroot: amd64 base + arm64 foreign architecture, the cross compiler,
+#      cmake/ninja/pkg-config/qemu-user and the arm64 builds of every
+#      architecture-specific package of .ci/packages.txt;
+#   2. the repository is bind-mounted at /src; `cmake --preset aarch64`
+#      (toolchains/aarch64-linux-gnu.cmake), build everything;
+#   3. the Highway targets compiled in and the ones QEMU's CPU offers are
+#      printed, then `ctest --preset aarch64` runs every unit test through
+#      qemu-aarch64 (CMAKE_CROSSCOMPILING_EMULATOR; test discovery too);
+#   4. the SIMD-vs-scalar kernel tests run once more on a NEON-only CPU model
+#      (QEMU_CPU=cortex-a72), so the NEON path is checked even though QEMU's
+#      default CPU also offers SVE/SVE2.
+# Nothing is cached between runs. Environment knobs (for developers):
+#   HANDCAP_ARM64_ROOT    chroot folder (default /var/tmp/handcap-arm64-root)
+#   HANDCAP_ARM64_REUSE=1 keep an existing chroot instead of making a new one
+#   HANDCAP_DEBIAN_MIRROR Debian mirror (default http://deb.debian.org/debian)
+#   HANDCAP_CTEST_ARGS    extra ctest arguments (e.g. "-LE slow" for a subset)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+repo=$(pwd)
+root=${HANDCAP_ARM64_ROOT:-/var/tmp/handcap-arm64-root}
+mirror=${HANDCAP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
+security_mirror=${HANDCAP_DEBIAN_SECURITY_MIRROR:-http://deb.debian.org/debian-security}
+export DEBIAN_FRONTEND=noninteractive
+
+step_start=$SECONDS
+declare -a timings=()
+step() { # step NAME: closes the previous step's clock, announces the next
+  local now=$SECONDS
+  if [[ -n ${current_step:-} ]]; then timings+=("$(printf '%-34s %5d s' "$current_step" $((now - step_start)))"); fi
+  current_step=$1
+  step_start=$now
+  echo "== aarch64: $1 ($(date -u +%H:%M:%S))"
+}
+summary() {
+  step ""
+  echo "== aarch64: timings"
+  printf '   %s\n' "${timings[@]}"
+}
+
+# Mounts made below; undone on any exit so a failed run leaves no mount behind.
+mounted=()
+cleanup() {
+  local rc=$? i
+  if ((rc != 0)); then
+    echo "== aarch64: FAILED (exit $rc) in step: ${current_step:-?}" >&2
+    ((${#timings[@]})) && printf '   %s\n' "${timings[@]}" >&2
+  fi
+  for ((i = ${#mounted[@]} - 1; i >= 0; i--)); do umount -l "${mounted[i]}" 2>/dev/null || true; done
+}
+trap cleanup EXIT
+mount_in_root() { # mount_in_root TARGET MOUNT-ARGS...
+  mkdir -p "$root$1"
+  mount "${@:2}" "$root$1"
+  mounted+=("$root$1")
+}
+
+# --- host tools -----------------------------------------------------------
+step "host: install mmdebstrap"
+if ! command -v mmdebstrap >/dev/null; then
+  apt-get update -qq
+  apt-get install -y -qq mmdebstrap >/dev/null
+fi
+# apt-cache below needs package lists (.ci/run's apt-get update made them).
+if ! apt-cache show --no-all-versions cmake >/dev/null 2>&1; then apt-get update -qq; fi
+
+# --- package list -----------------------------------------------------------
+# Build tools of .ci/packages.txt run on the build machine (amd64); every
+# other package is a library the target links: take its arm64 build, except
+# Architecture: all packages (header-only: Eigen, nlohmann-json, CLI11), which
+# serve both architectures as they are.
+host_tools_regex='^(build-essential|cmake|ninja-build|pkg-config|pkgconf|ccache|clang(-[0-9]+)?|lld(-[0-9]+)?|llvm(-[0-9]+)?)$'
+packages=(crossbuild-essential-arm64 cmake ninja-build pkg-config qemu-user libc6:arm64)
+libraries=()
+for pkg in $(sed 's/#.*//' .ci/packages.txt); do
+  [[ $pkg =~ $host_tools_regex ]] || libraries+=("$pkg")
+done
+# One apt-cache call for all (it is slow per call): "package architecture" lines.
+declare -A arch_of=()
+while read -r pkg arch; do arch_of[$pkg]=$arch; done < <(
+  apt-cache show --no-all-versions "${libraries[@]}" |
+    awk '/^Package: /{p=$2} /^Architecture: /{print p, $2}')
+for pkg in "${libraries[@]}"; do
+  case ${arch_of[$pkg]:-} in
+    "") echo "aarch64.sh: package '$pkg' of .ci/packages.txt is not in the archive" >&2; exit 1 ;;
+    all) packages+=("$pkg") ;;
+    *) packages+=("$pkg:arm64") ;;
+  esac
+done
+echo "   chroot packages: ${packages[*]}"
+
+# --- chroot -----------------------------------------------------------------
+if [[ ${HANDCAP_ARM64_REUSE:-0} == 1 && -x $root/usr/bin/aarch64-linux-gnu-g++ ]]; then
+  step "chroot: reuse $root"
+else
+  step "chroot: mmdebstrap bookworm amd64+arm64 into $root"
+  # --one-file-system: never reach through a mount left over from a killed run.
+  if [[ -e $root ]]; then
+    for m in "$root/src" "$root/proc" "$root/dev/shm" "$root/tmp"; do umount -l "$m" 2>/dev/null || true; done
+    rm -rf --one-file-system "$root"
+  fi
+  mmdebstrap --variant=apt --architectures=amd64,arm64 --format=directory \
+    --aptopt='APT::Install-Recommends "false"' \
+    --include="$(IFS=,; echo "${packages[*]}")" \
+    bookworm "$root" \
+    "deb $mirror bookworm main" \
+    "deb $mirror bookworm-updates main" \
+    "deb $security_mirror bookworm-security main" </dev/null
+fi
+
+step "chroot: mount /proc, /dev/shm, /tmp, repo at /src"
+mount_in_root /proc -t proc proc
+mount_in_root /dev/shm -t tmpfs tmpfs
+mount_in_root /tmp -t tmpfs tmpfs
+mount_in_root /src --bind "$repo"
+in_root() { chroot "$root" /usr/bin/env -i PATH=/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8 "$@"; }
+
+# --- configure, build -------------------------------------------------------
+step "configure: cmake --preset aarch64"
+in_root sh -c 'cd /src && cmake --preset aarch64 --fresh'
+
+step "build: cmake --build --preset aarch64"
+in_root sh -c "cd /src && cmake --build --preset aarch64 -j $(nproc)"
+
+# --- what a board needs -----------------------------------------------------
+step "deploy: runtime packages of the built program"
+in_root bash -c '
+  set -euo pipefail
+  cd /src/build/aarch64
+  files=(handcap)
+  [[ -f libhandcap_video.so ]] && files+=(libhandcap_video.so)
+  ls -l "${files[@]}" | sed "s/^/   /"
+  for f in "${files[@]}"; do aarch64-linux-gnu-readelf -d "$f" | sed -n "s/.*(NEEDED).*\[\(.*\)\]/\1/p"; done |
+    sort -u | while read -r lib; do
+      # "pkg:arm64: /path"; the arm64 (multiarch) owner, not the *-arm64-cross copy
+      owner=$(dpkg -S "*/aarch64-linux-gnu/$lib" 2>/dev/null | grep -m1 ":arm64:" || true)
+      echo "${owner%%:*}" | grep . || echo "unknown($lib)"
+    done | sort -u | tr "\n" " " | sed "s/^/   runtime packages (apt install on the board): /"
+  echo'
+
+# --- Highway dispatch under QEMU -------------------------------------------
+step "check: Highway targets under qemu-aarch64"
+cat >"$root/tmp/hwy_targets.cpp" <<'EOF'
+// Prints the Highway targets compiled into a dynamic-dispatch build (the
+// same HWY_TARGETS the kernels use) and the ones the CPU supports.
+#include <cstdio>
+#include <hwy/targets.h>
+int main() {
+  std::printf("compiled:");
+  for (int64_t t = HWY_TARGETS; t != 0; t &= t - 1) std::printf(" %s", hwy::TargetName(t & -t));
+  std::printf("\nsupported and compiled:");
+  for (int64_t t : hwy::SupportedAndGeneratedTargets()) std::printf(" %s", hwy::TargetName(t));
+  std::printf("\n");
+  return 0;
+}
+EOF
+in_root aarch64-linux-gnu-g++ -std=c++20 -O2 /tmp/hwy_targets.cpp -o /tmp/hwy_targets -lhwy
+echo "   QEMU default CPU (max):"; in_root qemu-aarch64 /tmp/hwy_targets | sed 's/^/     /'
+echo "   QEMU_CPU=cortex-a72 (NEON only):"; in_root env QEMU_CPU=cortex-a72 qemu-aarch64 /tmp/hwy_targets | sed 's/^/     /'
+
+# --- tests --------------------------------------------------------------------
+step "test: ctest --preset aarch64 under qemu-aarch64"
+# shellcheck disable=SC2086  # HANDCAP_CTEST_ARGS is a list of words by design
+in_root sh -c "cd /src && ctest --preset aarch64 ${HANDCAP_CTEST_ARGS:-}"
+
+step "test: SIMD kernel tests on a NEON-only CPU (QEMU_CPU=cortex-a72)"
+in_root sh -c "cd /src && QEMU_CPU=cortex-a72 ctest --preset aarch64 -R '^Kernels'"
+
+summary

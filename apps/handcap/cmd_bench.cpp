@@ -1,0 +1,125 @@
+// handcap bench: end-to-end latency of the streaming pipeline on a synthetic
+// 640x480 sequence pre-rendered into memory (no file decoding in the timed
+// part), replayed at a camera's rate through every stage.
+#include <cstdio>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "apps/handcap/command.hpp"
+#include "apps/handcap/tracker_options.hpp"
+#include "engine/model/kinematics.hpp"
+#include "engine/synth/synth.hpp"
+#include "kernels/random/counter_rng.hpp"
+#include "engine/tracker/tracking_pipeline.hpp"
+#include "platform/clock/process_stats.hpp"
+#include "platform/sources/memory_source.hpp"
+#include "platform/terminal/progress.hpp"
+#include "platform/terminal/signals.hpp"
+
+namespace handcap::app {
+namespace {
+
+struct BenchArgs {
+  long long frames = 1300;
+  int rendered = 600;  // distinct frames rendered; longer runs play them back and forth
+  double fps = 30.0;
+  bool json = false;
+  uint64_t synth_seed = 1;
+  TrackerCliOptions tracker;
+};
+
+double ms(int64_t ns) { return static_cast<double>(ns) * 1e-6; }
+
+int run_bench(BenchArgs& a) {
+  const int width = 640, height = 480;
+  const int rendered = static_cast<int>(std::min<long long>(a.frames, std::max(2, a.rendered)));
+  synth::MotionOptions mo;
+  mo.frames = rendered;
+  mo.seed = a.synth_seed;
+  const HandModel& model = default_hand_model();
+  const auto truth = synth::make_motion(model, mo);
+  platform::MemorySource source(width, height, a.fps > 0 ? a.fps : 30.0);
+  {
+    platform::Progress progress("rendering", rendered);
+    synth::FrameRenderer renderer(model, width, height, synth::RenderOptions{});
+    for (int f = 0; f < rendered; ++f) {
+      const cv::Mat img = renderer.render(truth[static_cast<size_t>(f)], kernels::stream_key(mo.seed, f, 0x6e6f697365ull));
+      source.add_frame(img.data);
+      progress.update(f + 1);
+    }
+  }
+  source.set_paced(a.fps > 0);
+  source.set_ping_pong(true);
+  source.set_repeat((a.frames + rendered - 1) / rendered);
+  const platform::SourceInfo info = source.configure();
+
+  TrackOptions opts;
+  a.tracker.apply(opts);
+  platform::install_stop_signals();
+  opts.stop_requested = [] { return platform::stop_signalled(); };
+  // Stop after exactly a.frames frames: the source plays whole repeats.
+  std::atomic<long long> done{0};
+  opts.progress = [&](long long n, long long) { done = n; };
+  auto stop_at = [&, base = opts.stop_requested] { return base() || done.load() >= a.frames; };
+  opts.stop_requested = stop_at;
+  PipelineRunOptions run;
+  run.policy = pipeline::OverloadPolicy::kReplay;
+  std::optional<PoseRecord> init = truth.front();
+  const double rss_start = platform::resident_mib();
+  spdlog::info("replaying {} frames ({} rendered, {}) at {} through the pipeline", a.frames, rendered,
+               a.fps > 0 ? fmt::format("{} fps", a.fps) : "full speed", opts.params.filter.particles);
+  const PipelineRunResult r = track_pipelined(source, info, model, init, a.tracker.space(), opts, run);
+  const double rss_end = platform::resident_mib();
+  const auto& rep = r.report;
+  if (a.json) {
+    nlohmann::ordered_json j;
+    j["frames"] = rep.frames_out;
+    j["fps"] = rep.frames_per_second;
+    j["p50_ms"] = ms(rep.end_to_end.p50_ns);
+    j["p99_ms"] = ms(rep.end_to_end.p99_ns);
+    j["max_ms"] = ms(rep.end_to_end.max_ns);
+    j["mean_ms"] = rep.end_to_end.mean_ns * 1e-6;
+    j["dropped"] = rep.frames_dropped;
+    j["paced_fps"] = a.fps;
+    j["method"] = a.tracker.method;
+    j["particles"] = opts.params.filter.particles;
+    j["threads"] = opts.threads;
+    j["ok_frames"] = r.summary.ok;
+    j["rss_start_mib"] = rss_start;
+    j["rss_end_mib"] = rss_end;
+    j["rss_peak_mib"] = platform::peak_resident_mib();
+    for (const auto& st : rep.stages)
+      j["stages"][st.name] = {{"p50_ms", ms(st.service.p50_ns)}, {"p99_ms", ms(st.service.p99_ns)},
+                              {"max_ms", ms(st.service.max_ns)}, {"calls", st.invocations}};
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("%s", pipeline::format_report(rep).c_str());
+    std::printf("end to end: p50 %.2f ms, p99 %.2f ms, max %.2f ms; %.1f fps; %llu dropped; %lld of %llu frames ok\n",
+                ms(rep.end_to_end.p50_ns), ms(rep.end_to_end.p99_ns), ms(rep.end_to_end.max_ns), rep.frames_per_second,
+                static_cast<unsigned long long>(rep.frames_dropped), r.summary.ok,
+                static_cast<unsigned long long>(rep.frames_out));
+    std::printf("resident memory: %.1f MiB at start, %.1f MiB at end\n", rss_start, rss_end);
+  }
+  return 0;
+}
+
+const RegisterCommand reg(
+    "bench", "Latency of the whole pipeline on a pre-rendered synthetic sequence (p50/p99/max, fps, drops)",
+    [](CLI::App& sub) -> RunFn {
+      auto a = std::make_shared<BenchArgs>();
+      sub.add_option("--frames", a->frames, "Frames to replay")->capture_default_str()->check(CLI::Range(2LL, 100000000LL));
+      sub.add_option("--rendered", a->rendered, "Distinct frames rendered (played back and forth)")
+          ->capture_default_str()->check(CLI::Range(2, 20000));
+      sub.add_option("--fps", a->fps, "Replay rate like a camera; 0 = as fast as possible (latency then includes queueing)")
+          ->capture_default_str()->check(CLI::Range(0.0, 10000.0));
+      sub.add_flag("--json", a->json, "One JSON object on stdout");
+      sub.add_option("--synth-seed", a->synth_seed, "Seed of the synthetic motion")->capture_default_str();
+      a->tracker.add_to(sub);
+      return [a] { return run_bench(*a); };
+    },
+    50);
+
+}  // namespace
+}  // namespace handcap::app

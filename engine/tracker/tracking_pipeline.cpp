@@ -1,0 +1,253 @@
+#include "engine/tracker/tracking_pipeline.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+
+#include "engine/pipeline/pipeline.hpp"
+#include "platform/clock/monotonic_clock.hpp"
+#include "platform/errors.hpp"
+
+namespace handcap {
+
+namespace {
+
+using pipeline::CaptureStatus;
+using pipeline::StageStatus;
+
+// One frame slot: everything a frame needs on its way through the stages,
+// sized once in configure.
+struct TrackerFrame {
+  kernels::GreyImage grey;
+  kernels::EdgeMaps edges;
+  platform::FrameMeta meta;
+  platform::FrameStatus capture = platform::FrameStatus::kOk;
+  bool passes = false;  // the divide-and-conquer passes run for this frame
+  FrameResult result;
+};
+
+// Shared by the stages: the tracker and the counters (each written by one stage thread).
+struct TrackerContext {
+  HandTracker tracker;
+  kernels::EdgeParams edge_params;
+  int width = 0, height = 0;
+  std::atomic<long long> frames{0}, ok{0}, lost{0}, no_hand{0}, bad{0}, searching{0}, pose_failed{0};
+  std::atomic<bool> output_ok{true};
+  std::atomic<bool> device_lost{false};
+  double track_ms_total = 0.0, track_ms_max = 0.0;  // output thread only
+};
+
+class CaptureSource final : public pipeline::Source<TrackerFrame> {
+ public:
+  CaptureSource(platform::FrameSource& source, TrackerContext& ctx) : source_(source), ctx_(ctx) {}
+  std::string_view name() const noexcept override { return "capture"; }
+  CaptureStatus capture(pipeline::CaptureFrame<TrackerFrame>& f) noexcept override {
+    for (;;) {
+      if (interrupted_.load(std::memory_order_relaxed)) return CaptureStatus::kEndOfStream;
+      const platform::FrameStatus st = source_.read(f.payload.grey.data(), f.payload.meta);
+      switch (st) {
+        case platform::FrameStatus::kOk:
+        case platform::FrameStatus::kBadFrame:
+          f.payload.capture = st;
+          f.capture_ns = f.payload.meta.capture_ns;
+          return CaptureStatus::kFrame;
+        case platform::FrameStatus::kTimeout:
+          continue;  // a live source stalled: keep waiting (interrupt() ends it)
+        case platform::FrameStatus::kDeviceLost:
+          ctx_.device_lost = true;
+          return CaptureStatus::kEndOfStream;  // the run ends cleanly, every frame so far is output
+        case platform::FrameStatus::kEndOfStream:
+          return CaptureStatus::kEndOfStream;
+      }
+    }
+  }
+  void interrupt() noexcept override { interrupted_ = true; }
+
+ private:
+  platform::FrameSource& source_;
+  TrackerContext& ctx_;
+  std::atomic<bool> interrupted_{false};
+};
+
+class EdgeStage final : public pipeline::Stage<TrackerFrame> {
+ public:
+  explicit EdgeStage(TrackerContext& ctx) : ctx_(ctx) {}
+  std::string_view name() const noexcept override { return "edges"; }
+  void configure(pipeline::StageSetup<TrackerFrame>& setup) override {
+    extractor_.configure(ctx_.width, ctx_.height, ctx_.edge_params);
+    setup.for_each_payload([&](TrackerFrame& f) { extractor_.prepare(f.edges); });
+  }
+  StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
+    if (f.payload.capture == platform::FrameStatus::kOk) extractor_.process(f.payload.grey.view(), f.payload.edges);
+    return StageStatus::kOk;
+  }
+
+ private:
+  TrackerContext& ctx_;
+  kernels::EdgeExtractor extractor_;
+};
+
+class PoseStage final : public pipeline::Stage<TrackerFrame> {
+ public:
+  explicit PoseStage(TrackerContext& ctx) : ctx_(ctx) {}
+  std::string_view name() const noexcept override { return "palm-pose"; }
+  StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
+    TrackerFrame& t = f.payload;
+    if (f.iteration == 0) {
+      const uint64_t index = static_cast<uint64_t>(t.meta.index);
+      if (t.capture != platform::FrameStatus::kOk) {
+        ctx_.tracker.hold_frame(index, TrackStatus::kBadFrame, t.result);
+        t.passes = false;
+      } else {
+        t.passes = ctx_.tracker.start_frame(t.edges, index, t.result);
+      }
+    }
+    if (t.passes) ctx_.tracker.pose_step(t.edges);
+    return StageStatus::kOk;
+  }
+
+ private:
+  TrackerContext& ctx_;
+};
+
+class WeightingStage final : public pipeline::Stage<TrackerFrame> {
+ public:
+  explicit WeightingStage(TrackerContext& ctx) : ctx_(ctx) {}
+  std::string_view name() const noexcept override { return "weighting"; }
+  StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
+    if (f.payload.passes) ctx_.tracker.weighting_step();
+    return StageStatus::kOk;
+  }
+
+ private:
+  TrackerContext& ctx_;
+};
+
+class ResamplingStage final : public pipeline::Stage<TrackerFrame> {
+ public:
+  explicit ResamplingStage(TrackerContext& ctx) : ctx_(ctx) {}
+  std::string_view name() const noexcept override { return "resampling"; }
+  StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
+    TrackerFrame& t = f.payload;
+    if (!t.passes) return StageStatus::kLeaveLoop;
+    if (ctx_.tracker.resampling_step()) return StageStatus::kOk;  // another pass
+    ctx_.tracker.end_frame(t.result);
+    t.passes = false;
+    return StageStatus::kLeaveLoop;
+  }
+
+ private:
+  TrackerContext& ctx_;
+};
+
+class OutputStage final : public pipeline::Stage<TrackerFrame> {
+ public:
+  OutputStage(TrackerContext& ctx, const PipelineRunOptions& run, const std::function<void(long long)>& progress)
+      : ctx_(ctx), run_(run), progress_(progress) {}
+  std::string_view name() const noexcept override { return "output"; }
+  StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
+    TrackerFrame& t = f.payload;
+    const double latency_ms = (platform::steady_now_ns() - f.info.capture_ns) * 1e-6;
+    const kernels::GreyView view = t.grey.view();
+    const bool good = t.capture == platform::FrameStatus::kOk;
+    if (run_.writer && !run_.writer->write(t.result, good ? &view : nullptr, latency_ms)) ctx_.output_ok = false;
+    if (run_.sink) run_.sink(t.result, view, latency_ms);
+    ctx_.track_ms_total += latency_ms;
+    ctx_.track_ms_max = std::max(ctx_.track_ms_max, latency_ms);
+    switch (t.result.status) {
+      case TrackStatus::kOk: ++ctx_.ok; break;
+      case TrackStatus::kLost: ++ctx_.lost; break;
+      case TrackStatus::kNoHand: ++ctx_.no_hand; break;
+      case TrackStatus::kSearching: ++ctx_.searching; break;
+      case TrackStatus::kPoseFailed: ++ctx_.pose_failed; break;
+      case TrackStatus::kBadFrame: ++ctx_.bad; break;
+    }
+    const long long n = ++ctx_.frames;
+    if (progress_) progress_(n);
+    return StageStatus::kOk;
+  }
+  void stop() noexcept override {
+    if (run_.writer && !run_.writer->flush()) ctx_.output_ok = false;
+  }
+
+ private:
+  TrackerContext& ctx_;
+  const PipelineRunOptions& run_;
+  const std::function<void(long long)>& progress_;
+};
+
+}  // namespace
+
+PipelineRunResult track_pipelined(platform::FrameSource& source, const platform::SourceInfo& info,
+                                  const HandModel& model, const std::optional<PoseRecord>& init,
+                                  const space::ConfigurationSpace& space, const TrackOptions& options,
+                                  const PipelineRunOptions& run) {
+  auto ctx = std::make_unique<TrackerContext>();
+  ctx->width = info.width;
+  ctx->height = info.height;
+  ctx->edge_params = edge_params_for(options);
+  ctx->tracker.configure(model, space, info.width, info.height, options.params, options.threads);
+  ctx->tracker.set_given_poses(options.given_poses);
+  if (init)
+    ctx->tracker.reset(init->pose, init->joints);
+  else
+    ctx->tracker.start_searching();
+
+  const std::function<void(long long)> progress = [&](long long n) {
+    if (options.progress) options.progress(n, info.frame_count);
+  };
+  pipeline::Pipeline<TrackerFrame> p;
+  p.set_source(std::make_unique<CaptureSource>(source, *ctx));
+  p.add_stage(std::make_unique<EdgeStage>(*ctx));
+  const int pose = p.add_stage(std::make_unique<PoseStage>(*ctx));
+  p.add_stage(std::make_unique<WeightingStage>(*ctx));
+  const int resample = p.add_stage(std::make_unique<ResamplingStage>(*ctx));
+  p.add_stage(std::make_unique<OutputStage>(*ctx, run, progress));
+
+  pipeline::PipelineConfig cfg;
+  cfg.policy = run.policy;
+  cfg.ring_capacity = std::max(1, run.ring_capacity);
+  cfg.feedback = pipeline::FeedbackEdge{resample, pose, options.params.iterations};
+  cfg.section = pipeline::SequentialSection{pose, resample, 1};
+  cfg.arena_threads = 1;  // the tracker owns the weighting arena (options.threads)
+  p.configure(cfg, [&](TrackerFrame& f) { f.grey.allocate(info.width, info.height); });
+
+  const auto t0 = std::chrono::steady_clock::now();
+  source.start();
+  p.start();
+  bool interrupted = false;
+  while (!p.wait_for(std::chrono::milliseconds(50))) {
+    if (!interrupted && options.stop_requested && options.stop_requested()) {
+      interrupted = true;
+      p.stop();  // flushes the frames in flight
+    }
+  }
+  p.wait();
+  source.stop();
+
+  PipelineRunResult out;
+  out.report = p.report();
+  if (out.report.status == pipeline::RunStatus::kFailed)
+    throw std::runtime_error("pipeline stage failed: " + out.report.failed_stage);
+  TrackSummary& s = out.summary;
+  s.frames = ctx->frames;
+  s.ok = ctx->ok;
+  s.lost = ctx->lost;
+  s.no_hand = ctx->no_hand;
+  s.bad = ctx->bad;
+  s.searching = ctx->searching;
+  s.pose_failed = ctx->pose_failed;
+  s.output_ok = ctx->output_ok;
+  s.interrupted = interrupted;
+  s.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  s.track_ms_mean = s.frames ? ctx->track_ms_total / s.frames : 0.0;
+  s.track_ms_max = ctx->track_ms_max;
+  return out;
+}
+
+PipelineRunResult track_pipelined(TrackInput& in, const space::ConfigurationSpace& space, const TrackOptions& options,
+                                  const PipelineRunOptions& run) {
+  return track_pipelined(*in.source, in.info, in.model, in.init, space, options, run);
+}
+
+}  // namespace handcap

@@ -1,0 +1,56 @@
+// The tracker as a streaming pipeline (engine/pipeline): each stage a
+// long-lived thread, frames in a fixed pool of slots, bounded latency.
+//
+//   capture -> edges -> palm pose -> particle weighting -> resampling -> output
+//                          ^------------- feedback (pass 2..n) ------|
+//                          |------ sequential section (window 1) ----|
+//
+// - capture: a platform::FrameSource decoded into the slot's grey image;
+// - edges: kernels::EdgeExtractor into the slot's EdgeMaps;
+// - palm pose: HandTracker::start_frame / pose_step (ICP + factorization);
+// - weighting: HandTracker::weighting_step (particles in TBB blocks);
+// - resampling: HandTracker::resampling_step (estimate, resample, refine,
+//   fingertips), sending the frame back to the pose stage for the next
+//   divide-and-conquer pass, then end_frame;
+// - output: the result writer (CSV, overlay) and the optional FrameSink.
+// The tracker state flows from frame to frame, so its three stages form a
+// sequential section: frame k+1 enters the pose stage once frame k left the
+// resampling stage; capture, edges and output overlap with it.
+// Results are identical to track_sequential() (tests/unit/test_tracking_pipeline.cpp).
+#pragma once
+
+#include <functional>
+#include <optional>
+
+#include "engine/pipeline/pipeline_runtime.hpp"
+#include "engine/tracker/track_loop.hpp"
+
+namespace handcap {
+
+// Extra consumer of every finished frame, called on the output thread
+// (e.g. the UDP sink). Must not allocate or block for long.
+using FrameSink = std::function<void(const FrameResult& result, const kernels::GreyView& image, double latency_ms)>;
+
+struct PipelineRunOptions {
+  pipeline::OverloadPolicy policy = pipeline::OverloadPolicy::kReplay;  // live for cameras
+  int ring_capacity = 2;
+  FrameSink sink;                  // optional
+  ResultWriter* writer = nullptr;  // optional (borrowed)
+};
+
+struct PipelineRunResult {
+  TrackSummary summary;
+  pipeline::PipelineReport report;
+};
+
+// Runs `input` through the pipeline to its end (or until options.stop_requested).
+PipelineRunResult track_pipelined(TrackInput& input, const space::ConfigurationSpace& space,
+                                  const TrackOptions& options, const PipelineRunOptions& run);
+
+// The same on any frame source already configured (benchmarks: a MemorySource).
+PipelineRunResult track_pipelined(platform::FrameSource& source, const platform::SourceInfo& info,
+                                  const HandModel& model, const std::optional<PoseRecord>& init,
+                                  const space::ConfigurationSpace& space, const TrackOptions& options,
+                                  const PipelineRunOptions& run);
+
+}  // namespace handcap

@@ -1,0 +1,11 @@
+// Process resource readings for benchmarks and soak tests (Linux /proc).
+#pragma once
+
+namespace handcap::platform {
+
+// Resident set size in MiB (/proc/self/statm), 0 when unavailable.
+double resident_mib() noexcept;
+// Peak resident set size in MiB (getrusage), 0 when unavailable.
+double peak_resident_mib() noexcept;
+
+}  // namespace handcap::platform

@@ -1,0 +1,205 @@
+// PalmPoseEstimator (paper sections 3 and 5): the tilt branch from fingertip
+// extra points, continuity without them, the label-raster overload, statuses.
+#include <cmath>
+#include <limits>
+#include <string_view>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "engine/model/kinematics.hpp"
+#include "engine/pose/palm_pose_estimator.hpp"
+#include "engine/synth/postures.hpp"
+#include "kernels/random/counter_rng.hpp"
+#include "tests/unit/test_pose_fixtures.hpp"
+
+using namespace handcap;
+
+namespace {
+
+constexpr int kW = 640, kH = 480;
+
+const JointAngles& posture(std::string_view name) {
+  for (const auto& p : synth::natural_postures())
+    if (p.name == name) return p.joints;
+  return synth::open_posture();
+}
+
+// The other tilt branch of a rotation: (R31, R32) and (R13, R23) negated.
+Eigen::Matrix3d mirrored_branch(const Eigen::Matrix3d& R) {
+  Eigen::Matrix3d M = R;
+  M(2, 0) = -M(2, 0);
+  M(2, 1) = -M(2, 1);
+  M.col(2) = M.col(0).cross(M.col(1));
+  return M;
+}
+
+// Fingertips (keypoints 4, 8, 12, 16, 20) with their image positions at the
+// true pose plus pixel noise: what the finger tracker would report.
+std::vector<ExtraPoint> fingertips(const HandModel& m, const JointAngles& j, const Pose& truth, double noise_px,
+                                   kernels::CounterRng& rng) {
+  const HandGeometry g = forward_kinematics(m, j);
+  std::vector<ExtraPoint> out;
+  for (int f = 0; f < kFingers; ++f) {
+    ExtraPoint e;
+    e.model = g.keypoints[4 * f + 4];
+    e.image = project(truth, e.model) + noise_px * Eigen::Vector2d(rng.normal(), rng.normal());
+    out.push_back(e);
+  }
+  return out;
+}
+
+Pose tilted_pose(kernels::CounterRng& rng, double min_tilt, double max_tilt) {
+  const double tilt = min_tilt + (max_tilt - min_tilt) * rng.uniform(), dir = 2 * M_PI * rng.uniform();
+  Pose p;
+  p.R = rotation_from_angles_deg(80 * rng.uniform() - 40, tilt * std::cos(dir), tilt * std::sin(dir));
+  p.s = 1.3 + 0.3 * rng.uniform();
+  p.tx = 300 + 40 * rng.uniform();
+  p.ty = 230 + 40 * rng.uniform();
+  return p;
+}
+
+}  // namespace
+
+TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
+  // The prediction sits on the WRONG branch (mirrored tilt) and a few pixels
+  // off: continuity alone keeps the wrong branch, the curled fingertips (off
+  // the palm plane) reveal the right one.
+  const HandModel& m = default_hand_model();
+  test::EdgeFixture fx(m, kW, kH);
+  PalmPoseEstimator est;
+  est.configure(m, kW, kH);
+  kernels::CounterRng rng(12);
+  int runs = 0;
+  for (const char* name : {"fist", "hook", "point", "grasp", "thumbs_up", "call"}) {
+    for (int trial = 0; trial < 3; ++trial) {
+      const JointAngles& j = posture(name);
+      const Pose truth = tilted_pose(rng, 20.0, 45.0);
+      fx.render(j, truth);
+      Pose pred = truth;
+      pred.R = Eigen::AngleAxisd(3 * kRadPerDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+               mirrored_branch(truth.R);
+      pred.tx += 5;
+      pred.ty -= 4;
+      pred.s *= 1.03;
+      const auto tips = fingertips(m, j, truth, 1.0, rng);
+      PoseResult with, without;
+      const auto& labels = fx.labels_at(j, pred);
+      ASSERT_EQ(est.estimate(fx.edges(), pred, labels, RasterWindow{}, tips.data(), kFingers, with), PoseStatus::kOk);
+      ASSERT_EQ(est.estimate(fx.edges(), pred, labels, RasterWindow{}, nullptr, 0, without), PoseStatus::kOk);
+      const double tilt = std::acos(std::min(1.0, -truth.R(2, 2))) * kDegPerRad;
+      EXPECT_EQ(with.choice, BranchChoice::kExtraPoints) << name << " tilt " << tilt;
+      EXPECT_LT(rotation_angle_between_deg(with.pose.R, truth.R), 3.0) << name << " tilt " << tilt;
+      EXPECT_EQ(with.extra_used, kFingers);
+      EXPECT_LT(with.extra_rms_px, 3.0);
+      EXPECT_GT(with.alternative_extra_rms_px, 2.0 * with.extra_rms_px);
+      // Without fingertips: continuity, i.e. the (wrong) predicted branch; the
+      // palm outline itself still fits (same image either way).
+      EXPECT_EQ(without.choice, BranchChoice::kContinuity);
+      EXPECT_GT(rotation_angle_between_deg(without.pose.R, truth.R), 10.0) << name;
+      EXPECT_LT(rotation_angle_between_deg(without.alternative.R, truth.R), 3.0) << name;
+      ++runs;
+    }
+  }
+  EXPECT_EQ(runs, 18);
+}
+
+TEST(PalmPoseEstimator, ContinuityPicksTheBranchNearThePrediction) {
+  const HandModel& m = default_hand_model();
+  test::EdgeFixture fx(m, kW, kH);
+  PalmPoseEstimator est;
+  est.configure(m, kW, kH);
+  kernels::CounterRng rng(4);
+  for (int trial = 0; trial < 6; ++trial) {
+    const JointAngles& j = posture(trial % 2 ? "open" : "spread");
+    const Pose truth = tilted_pose(rng, 15.0, 40.0);
+    fx.render(j, truth);
+    Pose pred = truth;
+    pred.R = Eigen::AngleAxisd(2 * kRadPerDeg, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix() * truth.R;
+    pred.tx -= 6;
+    PoseResult r;
+    ASSERT_EQ(est.estimate(fx.edges(), pred, fx.labels_at(j, pred), RasterWindow{}, nullptr, 0, r), PoseStatus::kOk);
+    EXPECT_EQ(r.choice, BranchChoice::kContinuity);
+    EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);
+    EXPECT_LT(rotation_angle_between_deg(r.alternative.R, mirrored_branch(truth.R)), 2.0);
+    EXPECT_GT(r.iterations, 0);
+    EXPECT_GT(r.matched, 30);
+    EXPECT_LT(r.mean_residual_px, 0.5);
+  }
+}
+
+TEST(PalmPoseEstimator, FingertipsInThePalmPlaneLeaveTheChoiceToContinuity) {
+  // All joints zero: every fingertip lies in the palm plane, so both branches
+  // explain them equally well.
+  const HandModel& m = default_hand_model();
+  test::EdgeFixture fx(m, kW, kH);
+  PalmPoseEstimator est;
+  est.configure(m, kW, kH);
+  kernels::CounterRng rng(19);
+  const JointAngles flat{};
+  for (int trial = 0; trial < 4; ++trial) {
+    const Pose truth = tilted_pose(rng, 20.0, 40.0);
+    fx.render(flat, truth);
+    const auto tips = fingertips(m, flat, truth, 0.5, rng);
+    PoseResult r;
+    ASSERT_EQ(est.estimate(fx.edges(), truth, fx.labels_at(flat, truth), RasterWindow{}, tips.data(), kFingers, r),
+              PoseStatus::kOk);
+    EXPECT_EQ(r.choice, BranchChoice::kContinuity);
+    EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);
+  }
+}
+
+TEST(PalmPoseEstimator, LabelRasterOverloadEqualsPrecomputedFlags) {
+  const HandModel& m = default_hand_model();
+  test::EdgeFixture fx(m, kW, kH);
+  PalmPoseEstimator est;
+  est.configure(m, kW, kH);
+  kernels::CounterRng rng(6);
+  const JointAngles& j = posture("grasp");
+  const Pose truth = tilted_pose(rng, 10.0, 30.0);
+  fx.render(j, truth);
+  Pose pred = truth;
+  pred.tx += 8;
+  const auto& labels = fx.labels_at(j, pred);
+  std::vector<uint8_t> flags(est.contour().size());
+  est.compute_usability(labels, RasterWindow{}, pred, flags.data());
+  PoseResult a, b;
+  ASSERT_EQ(est.estimate(fx.edges(), pred, labels, RasterWindow{}, nullptr, 0, a), PoseStatus::kOk);
+  ASSERT_EQ(est.estimate(fx.edges(), pred, flags.data(), nullptr, 0, b), PoseStatus::kOk);
+  EXPECT_EQ(a.usable, b.usable);
+  EXPECT_LT(a.usable, est.contour().size());
+  EXPECT_EQ(a.pose.R, b.pose.R);
+  EXPECT_EQ(a.pose.tx, b.pose.tx);
+  // Deterministic: the same call again gives the same bits.
+  PoseResult c;
+  ASSERT_EQ(est.estimate(fx.edges(), pred, labels, RasterWindow{}, nullptr, 0, c), PoseStatus::kOk);
+  EXPECT_EQ(a.pose.R, c.pose.R);
+  EXPECT_EQ(a.pose.s, c.pose.s);
+}
+
+TEST(PalmPoseEstimator, BadExtraPointsReturnAStatus) {
+  const HandModel& m = default_hand_model();
+  test::EdgeFixture fx(m, kW, kH);
+  PalmPoseParams params;
+  params.max_extra_points = 5;
+  PalmPoseEstimator est;
+  est.configure(m, kW, kH, params);
+  kernels::CounterRng rng(2);
+  const JointAngles& j = posture("fist");
+  const Pose truth = tilted_pose(rng, 20.0, 30.0);
+  fx.render(j, truth);
+  auto tips = fingertips(m, j, truth, 0.0, rng);
+  PoseResult r;
+  std::vector<ExtraPoint> six(6, tips[0]);
+  EXPECT_EQ(est.estimate(fx.edges(), truth, nullptr, six.data(), 6, r), PoseStatus::kBadInput);
+  EXPECT_EQ(est.estimate(fx.edges(), truth, nullptr, tips.data(), -1, r), PoseStatus::kBadInput);
+  EXPECT_EQ(est.estimate(fx.edges(), truth, nullptr, nullptr, 3, r), PoseStatus::kBadInput);
+  tips[2].image.x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(est.estimate(fx.edges(), truth, nullptr, tips.data(), kFingers, r), PoseStatus::kNonFinite);
+  EXPECT_TRUE(r.pose.R.allFinite() && std::isfinite(r.pose.s) && std::isfinite(r.pose.tx));
+  // A NaN point with weight 0 is simply not used.
+  tips[2].weight = 0.0;
+  EXPECT_EQ(est.estimate(fx.edges(), truth, nullptr, tips.data(), kFingers, r), PoseStatus::kOk);
+  EXPECT_EQ(r.extra_used, kFingers - 1);
+  EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);
+}
