@@ -59,3 +59,9 @@ if(HANDCAP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# libFuzzer targets (tests/fuzz, the `fuzz` preset; .ci/fuzz.sh runs them).
+# Independent of HANDCAP_BUILD_TESTS: the fuzz preset builds no unit tests.
+if(HANDCAP_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()

@@ -30,36 +30,66 @@ mirror=${HANDCAP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 security_mirror=${HANDCAP_DEBIAN_SECURITY_MIRROR:-http://deb.debian.org/debian-security}
 export DEBIAN_FRONTEND=noninteractive
 
-step_start=$SECONDS
+# Each step's wall time and the CPU time (user+sys) of the processes it ran:
+# on a loaded machine the wall time says little, CPU time / cores is what a
+# dedicated CI machine needs.
+clk_tck=$(getconf CLK_TCK)
+cpu_ticks() { # this shell's and its waited-for children's user+sys, in ticks
+  local -a st
+  read -ra st </proc/$$/stat
+  echo $((st[13] + st[14] + st[15] + st[16]))
+}
+job_start=$SECONDS
+job_ticks=$(cpu_ticks)
+step_start=$job_start
+step_ticks=$job_ticks
 declare -a timings=()
 step() { # step NAME: closes the previous step's clock, announces the next
-  local now=$SECONDS
-  if [[ -n ${current_step:-} ]]; then timings+=("$(printf '%-34s %5d s' "$current_step" $((now - step_start)))"); fi
+  local now=$SECONDS ticks
+  ticks=$(cpu_ticks)
+  if [[ -n ${current_step:-} ]]; then
+    timings+=("$(printf '%-62s %5d s wall %6d s cpu' "$current_step" $((now - step_start)) $(((ticks - step_ticks) / clk_tck)))")
+  fi
   current_step=$1
   step_start=$now
-  echo "== aarch64: $1 ($(date -u +%H:%M:%S))"
+  step_ticks=$ticks
+  [[ -n $1 ]] && echo "== aarch64: $1 ($(date -u +%H:%M:%S))"
+  return 0
 }
 summary() {
   step ""
-  echo "== aarch64: timings"
+  timings+=("$(printf '%-62s %5d s wall %6d s cpu' total $((SECONDS - job_start)) $((($(cpu_ticks) - job_ticks) / clk_tck)))")
+  echo "== aarch64: timings ($(nproc) cores; load average now: $(cut -d' ' -f1-3 /proc/loadavg))"
   printf '   %s\n' "${timings[@]}"
 }
 
-# Mounts made below; undone on any exit so a failed run leaves no mount behind.
-mounted=()
+# Every mount under the chroot is undone on any exit (failure, Ctrl-C, kill
+# with TERM), so a failed run leaves no mount behind; the same sweep at the
+# start removes what a run killed with KILL left.
+umount_all_under_root() {
+  local m
+  # mountinfo field 5 is the mount point (spaces as \040); deepest first.
+  while read -r m; do umount -l "$m" 2>/dev/null || true; done < <(
+    awk -v r="$root" '$5 == r || index($5, r "/") == 1 {print $5}' /proc/self/mountinfo | sort -r)
+}
 cleanup() {
-  local rc=$? i
+  local rc=$?
+  trap - EXIT INT TERM
   if ((rc != 0)); then
-    echo "== aarch64: FAILED (exit $rc) in step: ${current_step:-?}" >&2
+    local failed=${current_step:-?}
+    step ""
+    echo "== aarch64: FAILED (exit $rc) in step: $failed" >&2
     ((${#timings[@]})) && printf '   %s\n' "${timings[@]}" >&2
   fi
-  for ((i = ${#mounted[@]} - 1; i >= 0; i--)); do umount -l "${mounted[i]}" 2>/dev/null || true; done
+  umount_all_under_root
+  exit "$rc"
 }
 trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
 mount_in_root() { # mount_in_root TARGET MOUNT-ARGS...
   mkdir -p "$root$1"
   mount "${@:2}" "$root$1"
-  mounted+=("$root$1")
 }
 
 # --- host tools -----------------------------------------------------------
@@ -103,7 +133,7 @@ else
   step "chroot: mmdebstrap bookworm amd64+arm64 into $root"
   # --one-file-system: never reach through a mount left over from a killed run.
   if [[ -e $root ]]; then
-    for m in "$root/src" "$root/proc" "$root/dev/shm" "$root/tmp"; do umount -l "$m" 2>/dev/null || true; done
+    umount_all_under_root
     rm -rf --one-file-system "$root"
   fi
   mmdebstrap --variant=apt --architectures=amd64,arm64 --format=directory \
@@ -115,7 +145,14 @@ else
     "deb $security_mirror bookworm-security main" </dev/null
 fi
 
+# mmdebstrap writes no /etc/hosts (on a real system the installer does); the
+# network tests resolve "localhost".
+if [[ ! -s $root/etc/hosts ]]; then
+  printf '127.0.0.1\tlocalhost\n::1\t\tlocalhost ip6-localhost ip6-loopback\n' >"$root/etc/hosts"
+fi
+
 step "chroot: mount /proc, /dev/shm, /tmp, repo at /src"
+umount_all_under_root  # a reused chroot may still carry a killed run's mounts
 mount_in_root /proc -t proc proc
 mount_in_root /dev/shm -t tmpfs tmpfs
 mount_in_root /tmp -t tmpfs tmpfs

@@ -36,6 +36,7 @@ void HandLikelihood::configure(const HandModel& model, int width, int height, co
   scratch_.resize(static_cast<size_t>(std::max(1, slots)));
   for (auto& s : scratch_) {
     s.raster.configure(low_w_, low_h_);
+    s.own.configure(low_w_, low_h_);
     s.points.reserve(max_points);
     s.xs.assign(std::max<size_t>(palm3_.size(), 4), 0.f);
     s.ys.assign(s.xs.size(), 0.f);
@@ -132,8 +133,10 @@ void HandLikelihood::rasterize(const Pose& pose, Scratch& s) noexcept {
   }
 }
 
+template <class LabelAt>
 void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-                                        const Eigen::Vector2d& inward, uint8_t label, int count) noexcept {
+                                        const Eigen::Vector2d& inward, uint8_t label, int count,
+                                        LabelAt&& label_at) noexcept {
   const Eigen::Vector2d ab = b - a;
   const double len = ab.norm();
   auto& pts = s.points;
@@ -153,7 +156,7 @@ void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, co
       const Eigen::Vector2d probe = q + probe_step;
       const int rx = static_cast<int>(std::floor((probe.x() + 0.5) * inv));
       const int ry = static_cast<int>(std::floor((probe.y() + 0.5) * inv));
-      visible = s.raster.at_clamped(rx, ry) == label;
+      visible = label_at(rx, ry) == label;
     }
     if (visible) {
       pts.x[k] = static_cast<int32_t>(std::lround(q.x() * kernels::kFixedOne));
@@ -167,6 +170,157 @@ void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, co
     }
     ++pts.count;
   }
+}
+
+template <class LabelAt>
+void HandLikelihood::add_finger_points(Scratch& s, int f, LabelAt&& label_at) noexcept {
+  for (int k = 0; k < kPatchesPerFinger; ++k) {
+    const int p = patch_index(f, k);
+    const auto& q = s.quads[p];
+    const uint8_t label = patch_label(p);
+    add_segment_points(s, q[0], q[1], q[3] - q[0], label, params_.points_per_lateral, label_at);
+    add_segment_points(s, q[3], q[2], q[0] - q[3], label, params_.points_per_lateral, label_at);
+    if (k == kPatchesPerFinger - 1 && params_.points_per_tip > 0)
+      add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_tip, label_at);
+    else if (k < kPatchesPerFinger - 1 && params_.points_per_joint > 0)
+      add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_joint, label_at);
+  }
+}
+
+void HandLikelihood::begin_finger(const Pose& pose, const JointAngles& joints, int finger, int slot) noexcept {
+  Scratch& s = scratch_[static_cast<size_t>(slot)];
+  s.finger = finger;
+  forward_kinematics(model_, joints, s.geometry);
+  // The same painter's keys and order as rasterize(), without the finger.
+  std::array<double, kPrimitives> key{};
+  std::array<int, kPrimitives> order{};
+  double palm_depth = 0.0;
+  for (const auto& p : palm3_) palm_depth += depth(pose, p);
+  key[0] = palm_depth / static_cast<double>(std::max<size_t>(1, palm3_.size()));
+  s.key_of_label[kPalmLabel] = key[0];
+  s.prim_of_label[kPalmLabel] = 0;
+  for (int p = 0; p < kPatches; ++p) {
+    const PatchGeometry& g = s.geometry.patches[p];
+    double z = 0.0;
+    for (int c = 0; c < 4; ++c) z += depth(pose, g.corners[c]);
+    key[p + 1] = 0.25 * z;
+    s.key_of_label[patch_label(p)] = key[p + 1];
+    s.prim_of_label[patch_label(p)] = p + 1;
+  }
+  int n = 0;
+  for (int i = 0; i < kPrimitives; ++i)
+    if (i == 0 || (i - 1) / kPatchesPerFinger != finger) order[n++] = i;  // patch_index(f, k) = f * 3 + k
+  for (int i = 1; i < n; ++i) {
+    const int v = order[i];
+    int j = i - 1;
+    while (j >= 0 && key[order[j]] < key[v]) {
+      order[j + 1] = order[j];
+      --j;
+    }
+    order[j + 1] = v;
+  }
+  const double inv = 1.0 / params_.raster_scale;
+  auto to_raster = [&](const Eigen::Vector2d& img, float& rx, float& ry) {
+    rx = static_cast<float>((img.x() + 0.5) * inv - 0.5);
+    ry = static_cast<float>((img.y() + 0.5) * inv - 0.5);
+  };
+  s.raster.clear();
+  for (int i = 0; i < n; ++i) {
+    const int prim = order[i];
+    if (prim == 0) {
+      for (size_t k = 0; k < palm3_.size(); ++k) to_raster(project(pose, palm3_[k]), s.xs[k], s.ys[k]);
+      s.raster.fill(s.xs.data(), s.ys.data(), static_cast<int>(palm3_.size()), kPalmLabel);
+    } else {
+      const PatchGeometry& g = s.geometry.patches[prim - 1];
+      for (int c = 0; c < 4; ++c) to_raster(project(pose, g.corners[c]), s.xs[c], s.ys[c]);
+      s.raster.fill(s.xs.data(), s.ys.data(), 4, patch_label(prim - 1));
+    }
+  }
+  s.raster.count(low_silhouette_.data(), s.rest_area, s.rest_overlap);
+}
+
+LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAngles& joints, int slot) noexcept {
+  Scratch& s = scratch_[static_cast<size_t>(slot)];
+  const int f = s.finger;
+  LikelihoodTerms t;
+  if (f < 0 || f >= kFingers) return t;
+  forward_kinematics(model_, joints, s.geometry);
+  // The finger's patches in their own painter's order (far to near, stable).
+  std::array<int, kPatchesPerFinger> order{};
+  std::array<double, kPatchesPerFinger> key{};
+  for (int k = 0; k < kPatchesPerFinger; ++k) {
+    const int p = patch_index(f, k);
+    const PatchGeometry& g = s.geometry.patches[p];
+    double z = 0.0;
+    for (int c = 0; c < 4; ++c) {
+      s.quads[p][c] = project(pose, g.corners[c]);
+      z += depth(pose, g.corners[c]);
+    }
+    key[k] = 0.25 * z;
+    s.key_of_label[patch_label(p)] = key[k];
+    order[k] = k;
+  }
+  for (int i = 1; i < kPatchesPerFinger; ++i) {
+    const int v = order[i];
+    int j = i - 1;
+    while (j >= 0 && key[order[j]] < key[v]) {
+      order[j + 1] = order[j];
+      --j;
+    }
+    order[j + 1] = v;
+  }
+  const double inv = 1.0 / params_.raster_scale;
+  s.own.clear();
+  for (int i = 0; i < kPatchesPerFinger; ++i) {
+    const int p = patch_index(f, order[i]);
+    for (int c = 0; c < 4; ++c) {
+      s.xs[c] = static_cast<float>((s.quads[p][c].x() + 0.5) * inv - 0.5);
+      s.ys[c] = static_cast<float>((s.quads[p][c].y() + 0.5) * inv - 0.5);
+    }
+    s.own.fill(s.xs.data(), s.ys.data(), 4, patch_label(p));
+  }
+  // Union with the rest of the hand: A_M = |rest| + |own \ rest|.
+  int area = s.rest_area, overlap = s.rest_overlap;
+  const kernels::PixelBox& b = s.own.touched();
+  if (!b.empty()) {
+    const uint8_t* own = s.own.labels();
+    const uint8_t* rest = s.raster.labels();
+    for (int y = b.y0; y <= b.y1; ++y) {
+      const size_t off = static_cast<size_t>(y) * low_w_;
+      for (int x = b.x0; x <= b.x1; ++x) {
+        const bool add = own[off + x] != 0 && rest[off + x] == 0;
+        area += add;
+        overlap += add && low_silhouette_[off + x] != 0;
+      }
+    }
+  }
+  t.model_area = area;
+  t.overlap_area = overlap;
+  const double sigma_a = std::max(1.0, params_.sigma_area_frac * image_area_);
+  const double da = static_cast<double>(image_area_ - t.model_area);
+  t.area = -da * da / (2.0 * sigma_a * sigma_a);
+  t.overlap = -params_.overlap_weight * static_cast<double>(image_area_ + t.model_area - 2 * t.overlap_area);
+
+  // The label the full painter's raster would hold: the finger's patch where
+  // it is painted over the rest of the hand, the rest's label otherwise.
+  const auto label_at = [&s](int rx, int ry) -> uint8_t {
+    const uint8_t mine = s.own.at_clamped(rx, ry);
+    const uint8_t rest = s.raster.at_clamped(rx, ry);
+    if (mine == 0) return rest;
+    if (rest == 0) return mine;
+    return painted_over(s.key_of_label[mine], s.prim_of_label[mine], s.key_of_label[rest], s.prim_of_label[rest])
+               ? mine
+               : rest;
+  };
+  s.points.count = 0;
+  add_finger_points(s, f, label_at);
+  s.points.finish();
+  for (int i = 0; i < s.points.count; ++i) t.visible_points += s.points.visible[i] != 0.f;
+  t.edge = kernels::edge_log_likelihood(edge_map_.view(), s.points, taps_.data(), params_.edge.half_length,
+                                        params_.edge.clutter_gain, nullptr);
+  t.edge -= params_.point_cost * t.visible_points;
+  t.total = t.edge + t.area + t.overlap;
+  return t;
 }
 
 LikelihoodTerms HandLikelihood::evaluate(const Pose& pose, const JointAngles& joints, int slot,
@@ -186,20 +340,9 @@ LikelihoodTerms HandLikelihood::evaluate(const Pose& pose, const JointAngles& jo
 
   // Edge terms on the laterals (and fingertip ends) of the patches.
   s.points.count = 0;
-  for (int f = 0; f < kFingers; ++f) {
-    if (!(finger_mask & (1u << f))) continue;
-    for (int k = 0; k < kPatchesPerFinger; ++k) {
-      const int p = patch_index(f, k);
-      const auto& q = s.quads[p];
-      const uint8_t label = patch_label(p);
-      add_segment_points(s, q[0], q[1], q[3] - q[0], label, params_.points_per_lateral);
-      add_segment_points(s, q[3], q[2], q[0] - q[3], label, params_.points_per_lateral);
-      if (k == kPatchesPerFinger - 1 && params_.points_per_tip > 0)
-        add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_tip);
-      else if (k < kPatchesPerFinger - 1 && params_.points_per_joint > 0)
-        add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_joint);
-    }
-  }
+  const auto label_at = [&s](int rx, int ry) { return s.raster.at_clamped(rx, ry); };
+  for (int f = 0; f < kFingers; ++f)
+    if (finger_mask & (1u << f)) add_finger_points(s, f, label_at);
   s.points.finish();
   for (int i = 0; i < s.points.count; ++i) t.visible_points += s.points.visible[i] != 0.f;
   t.edge = kernels::edge_log_likelihood(edge_map_.view(), s.points, taps_.data(), params_.edge.half_length,

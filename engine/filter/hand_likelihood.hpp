@@ -75,6 +75,17 @@ class HandLikelihood {
   LikelihoodTerms evaluate(const Pose& pose, const JointAngles& joints, int slot,
                            uint32_t finger_mask = kAllFingers) noexcept;
 
+  // Per-finger evaluation for the refinement, where one finger moves and the
+  // rest of the hand stays: begin_finger() rasterises the palm and the other
+  // fingers once (`joints` gives their angles); evaluate_finger() then draws
+  // only `finger`'s three patches against that and returns exactly what
+  // evaluate(pose, joints', slot, 1 << finger) returns for any joints' that
+  // differ from `joints` in that finger only (same painter's order, same
+  // pixels, same sample points), at a fraction of the cost. No allocation.
+  // evaluate() or find_fingertips() on the same slot ends the begin_finger() state.
+  void begin_finger(const Pose& pose, const JointAngles& joints, int finger, int slot) noexcept;
+  LikelihoodTerms evaluate_finger(const Pose& pose, const JointAngles& joints, int slot) noexcept;
+
   // Fingertip image positions "found again" after articulation (paper section 5):
   // the projected tip of each finger moved along the distal patch to the
   // strongest edge within the search length. found[f] is false when no edge
@@ -94,10 +105,23 @@ class HandLikelihood {
     kernels::EdgeSearchPoints points;
     std::vector<float> xs, ys;  // one polygon's raster vertices
     std::array<std::array<Eigen::Vector2d, 4>, kPatches> quads;  // image corners
+    // begin_finger(): the rest of the hand in `raster`, its counts, and the
+    // painter's key and rank of every primitive by label; the moving
+    // finger's own patches go into `own`.
+    kernels::LabelRaster own;
+    int finger = -1;
+    int rest_area = 0, rest_overlap = 0;
+    std::array<double, 256> key_of_label{};
+    std::array<int, 256> prim_of_label{};
   };
+  // Primitive a (key ka) is painted after (over) primitive b in rasterize().
+  static bool painted_over(double ka, int a, double kb, int b) noexcept { return ka < kb || (ka == kb && a > b); }
+  template <class LabelAt>
+  void add_finger_points(Scratch& s, int finger, LabelAt&& label_at) noexcept;
   void rasterize(const Pose& pose, Scratch& s) noexcept;
+  template <class LabelAt>
   void add_segment_points(Scratch& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-                          const Eigen::Vector2d& inward, uint8_t label, int count) noexcept;
+                          const Eigen::Vector2d& inward, uint8_t label, int count, LabelAt&& label_at) noexcept;
 
   HandModel model_;
   LikelihoodParams params_;

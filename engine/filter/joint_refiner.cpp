@@ -32,7 +32,6 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
                                 int slot, bool multi_start, int first_level,
                                 std::array<double, kJointsPerFinger>& out) noexcept {
   JointAngles j = start;
-  const uint32_t mask = 1u << finger;
   const auto& lim = model_->fingers[finger].limits;
   const double inv2s2 =
       (previous && params_.smooth_sigma_deg > 0) ? 0.5 / (params_.smooth_sigma_deg * params_.smooth_sigma_deg) : 0.0;
@@ -56,8 +55,11 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
         const double d = cand[joint_index(finger, s)] - (*previous)[joint_index(finger, s)];
         prior -= d * d * inv2s2;
       }
-    return likelihood_->evaluate(pose, cand, slot, mask).total + prior;
+    return likelihood_->evaluate_finger(pose, cand, slot).total + prior;
   };
+  // Every candidate below differs from `start` in this finger only: the rest
+  // of the hand is rasterised once (identical to evaluate(pose, cand, slot, 1 << finger)).
+  likelihood_->begin_finger(pose, j, finger, slot);
   int evals = 1;
   double best = objective(j);
   auto set_finger = [&](JointAngles& dst, double f1, double abd, double f2, double f3) {

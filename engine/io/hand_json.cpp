@@ -38,7 +38,7 @@ HandModel parse_hand_json(std::string_view text, std::string_view source) {
   if (!root.is_object()) rd.fail("", "top level must be a JSON object");
 
   const std::string format = rd.string(rd.member(root, "", "format"), "format");
-  if (format != "cardboard-hand/1") rd.fail("format", "expected \"cardboard-hand/1\", got \"" + format + "\"");
+  if (format != "cardboard-hand/1") rd.fail("format", "expected \"cardboard-hand/1\", got " + quote_input(format));
 
   HandModel model;
   if (const auto* name = rd.optional_member(root, "", "name")) model.name = rd.string(*name, "name");

@@ -77,10 +77,13 @@ std::vector<PoseRecord> parse_pose_csv(std::string_view text, std::string_view s
 
     if (!have_header) {
       have_header = true;
+      if (fields.size() > kMaxCsvColumns)
+        fail(line_no, "", "too many columns (" + std::to_string(fields.size()) + ", limit " +
+                              std::to_string(kMaxCsvColumns) + ")");
       for (size_t i = 0; i < fields.size(); ++i) {
         const std::string name(fields[i]);
         for (const auto& h : header)
-          if (h == name) fail(line_no, name, "duplicate column name");
+          if (h == name) fail(line_no, quote_input(name), "duplicate column name");
         header.push_back(name);
         for (size_t k = 0; k < kPoseColumns.size(); ++k)
           if (name == kPoseColumns[k]) col[k] = static_cast<int>(i);
@@ -105,7 +108,7 @@ std::vector<PoseRecord> parse_pose_csv(std::string_view text, std::string_view s
     double v[8 + kJoints];
     for (size_t k = 0; k < col.size(); ++k) {
       const auto d = to_double(fields[col[k]]);
-      if (!d) fail(line_no, header[col[k]], "not a finite number: \"" + std::string(fields[col[k]]) + "\"");
+      if (!d) fail(line_no, header[col[k]], "not a finite number: " + quote_input(fields[col[k]]));
       v[k] = *d;
     }
     if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > 1e9) fail(line_no, "frame", "must be a non-negative integer");

@@ -26,6 +26,7 @@ struct PoseRecord {
 
 inline constexpr size_t kMaxCsvBytes = size_t{1} << 30;  // 1 GiB
 inline constexpr size_t kMaxCsvRows = 10'000'000;
+inline constexpr size_t kMaxCsvColumns = 1024;  // the tracker writes 73; the header check is quadratic in it
 
 // Parses and validates a pose CSV; `source` names the file in error messages.
 // Throws FormatError ("truth.csv: line 7, column qw: not a number").

@@ -88,7 +88,7 @@ SequenceSpec parse_sequence_json(std::string_view text, std::string_view source,
   const nlohmann::json root = rd.parse(text);
   if (!root.is_object()) rd.fail("", "top level must be a JSON object");
   const std::string format = rd.string(rd.member(root, "", "format"), "format");
-  if (format != "handseq/1") rd.fail("format", "expected \"handseq/1\", got \"" + format + "\"");
+  if (format != "handseq/1") rd.fail("format", "expected \"handseq/1\", got " + quote_input(format));
 
   SequenceSpec spec;
   spec.dir = dir;

@@ -178,8 +178,11 @@ PoseStatus PalmIcp::run(const kernels::EdgeMaps& edges, const Pose& start, const
   report.solution.candidates = {start, start};
   if (!configured_) return report.status = PoseStatus::kNotConfigured;
   const std::size_t pixels = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
+  // The nearest-edge map exists only when the edge stage computes the
+  // distance transform, which only nearest-edge matching needs.
+  const bool need_nearest = params_.matching == EdgeMatching::kNearestEdge;
   if (edges.width != width_ || edges.height != height_ || edges.edge.size() != pixels ||
-      edges.nearest.size() != pixels || edges.gx.size() != pixels || edges.gy.size() != pixels)
+      (need_nearest && edges.nearest.size() != pixels) || edges.gx.size() != pixels || edges.gy.size() != pixels)
     return report.status = PoseStatus::kBadInput;
   if (!start.R.allFinite() || !std::isfinite(start.s) || !std::isfinite(start.tx) || !std::isfinite(start.ty) ||
       !(start.s > 0.0))

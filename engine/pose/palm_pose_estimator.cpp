@@ -1,13 +1,31 @@
 #include "engine/pose/palm_pose_estimator.hpp"
 
+#include <array>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 namespace handcap {
 
 namespace {
 bool finite_pose(const Pose& p) {
   return p.R.allFinite() && std::isfinite(p.s) && std::isfinite(p.tx) && std::isfinite(p.ty);
+}
+
+// The other tilt branch of a pose: (R31, R32) and (R13, R23) negated, i.e. the
+// palm normal reflected in the image plane. The palm plane projects exactly as
+// before (same s, t and upper-left 2x2 of R: planar_pose.hpp).
+Pose mirrored_branch(const Pose& p) {
+  Pose m = p;
+  m.R(2, 0) = -m.R(2, 0);
+  m.R(2, 1) = -m.R(2, 1);
+  m.R.col(2) = m.R.col(0).cross(m.R.col(1));
+  return m;
+}
+
+// Index (0 or 1) of the planar candidate whose rotation is nearer to `R`.
+int nearer_branch(const std::array<Pose, 2>& cand, const Eigen::Matrix3d& R) {
+  return rotation_angle_between_deg(cand[1].R, R) < rotation_angle_between_deg(cand[0].R, R) ? 1 : 0;
 }
 }  // namespace
 
@@ -108,6 +126,26 @@ PoseStatus PalmPoseEstimator::estimate(const kernels::EdgeMaps& edges, const Pos
                                         ok[k] ? refined[k] : cand[k]);
     }
     if (ok[0] && ok[1]) {
+      // The refinement is not confined to its branch: off-plane extra points
+      // far from where one branch puts them pull it (through the frontal pose)
+      // into the other branch's minimum, and both refined poses end up the same
+      // pose. The branch that was left has no minimum that explains the extra
+      // points; it is represented by the mirror of the pose that took its place
+      // (same palm image), so the costs below still compare the two branches and
+      // `alternative` stays the other tilt branch.
+      const int home0 = nearer_branch(cand, refined[0].R), home1 = nearer_branch(cand, refined[1].R);
+      if (home0 == home1) {
+        const int home = home0;
+        const int k = extra_cost[0] <= extra_cost[1] ? 0 : 1;  // the better of the two (both on `home`)
+        refined[home] = refined[k];
+        refined[1 - home] = mirrored_branch(refined[k]);
+        extra_cost[home] = extra_cost[k];
+        extra_cost[1 - home] = reprojection_cost(model3_.data() + n, image2_.data() + n, weight_.data() + n,
+                                                 used_extra, refined[1 - home]);
+      } else if (home0 == 1) {  // both crossed: swapped
+        std::swap(refined[0], refined[1]);
+        std::swap(extra_cost[0], extra_cost[1]);
+      }
       cand = refined;
       const int better = extra_cost[1] < extra_cost[0] ? 1 : 0;
       const double lo = extra_cost[better], hi = extra_cost[1 - better];

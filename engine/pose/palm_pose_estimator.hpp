@@ -11,6 +11,10 @@
 //      the one with the lower cost is kept; without them, or when the extra
 //      points cannot tell the branches apart (e.g. fingers in the palm plane),
 //      the candidate closest to the prediction's rotation is kept (continuity).
+//      A refinement may leave its branch for the other one (off-plane points
+//      far off pull it through the frontal pose); that branch is then
+//      represented by the mirror of the pose that took its place, so
+//      `alternative` is always the other tilt branch.
 //
 // Lifecycle: configure() (allocates, may throw) then estimate() per call
 // (noexcept, no allocation, status codes). Not thread-safe: one estimator per
@@ -68,7 +72,8 @@ enum class BranchChoice : uint8_t {
 struct PoseResult {
   PoseStatus status = PoseStatus::kNotConfigured;
   Pose pose;         // the chosen estimate (the prediction when status != kOk)
-  Pose alternative;  // the other tilt branch (same palm image without extra points)
+  Pose alternative;  // the other tilt branch (same palm image without extra points, or when its
+                     // refinement left the branch: the mirror of `pose`)
   int branch = 0;    // index of `pose` among the planar candidates (planar_pose.hpp order)
   BranchChoice choice = BranchChoice::kContinuity;
   int matched = 0;   // matched contour points (last ICP iteration)

@@ -173,9 +173,10 @@ int GloveSamples::subject_index(const std::string& name, GloveDataset dataset) {
 }
 
 GloveSamples GloveSamples::subset(const std::vector<bool>& keep_subject) const {
-  GloveSamples out;
-  out.subjects = subjects;
-  out.subject_dataset = subject_dataset;
+  // The subject table is copy-constructed, not copy-assigned into an empty
+  // vector: GCC 12 for aarch64 at -O3 inlines vector<string>::operator= and
+  // then reports -Wnull-dereference on the (empty) destroy loop.
+  GloveSamples out{.joints = {}, .subject = {}, .subjects = subjects, .subject_dataset = subject_dataset};
   for (size_t k = 0; k < joints.size(); ++k) {
     const auto s = static_cast<size_t>(subject[k]);
     if (s < keep_subject.size() && keep_subject[s]) {

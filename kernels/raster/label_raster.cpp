@@ -11,6 +11,8 @@ void LabelRaster::configure(int width, int height) {
   height_ = std::max(0, height);
   labels_.assign(static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_), 0);
   crossings_.assign(kMaxRasterVertices, 0.f);
+  row_crossings_.assign(static_cast<std::size_t>(height_) * kMaxRowCrossings, 0.f);
+  row_counts_.assign(static_cast<std::size_t>(height_), 0);
   touched_ = PixelBox{};
 }
 
@@ -22,7 +24,84 @@ void LabelRaster::clear() noexcept {
   touched_ = PixelBox{};
 }
 
+// Same rows, crossings and spans as fill_reference(), computed edge by edge:
+// x(fy) = x_j + (fy - y_j) * slope_j with the edge's slope computed once;
+// an edge y0 -> y1 crosses the pixel-centre rows fy with (y0 <= fy) != (y1 <= fy),
+// i.e. ceil(min) <= fy <= ceil(max) - 1, so each edge visits only its own rows
+// instead of every edge being tested on every row. The crossing abscissa is
+// the identical expression (kernels are built with -ffp-contract=off), and
+// each row's crossings are stored in edge order as the reference finds them,
+// so the spans are bit-identical.
 void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) noexcept {
+  if (n < 3 || width_ == 0) return;
+  if (n > kMaxRowCrossings) {
+    fill_reference(px, py, n, label);
+    return;
+  }
+  float ymin = py[0], ymax = py[0];
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(px[i]) || !std::isfinite(py[i])) return;
+    ymin = std::min(ymin, py[i]);
+    ymax = std::max(ymax, py[i]);
+  }
+  // Clamp in float before converting: vertices far off the raster are legal.
+  const float hmax = static_cast<float>(height_);
+  const int row0 = static_cast<int>(std::clamp(std::ceil(ymin), 0.f, hmax));
+  const int row1 = static_cast<int>(std::clamp(std::ceil(ymax), 0.f, hmax)) - 1;
+  if (row0 > row1) return;
+  uint8_t* counts = row_counts_.data();
+  float* xs = row_crossings_.data();
+  std::fill(counts + row0, counts + row1 + 1, uint8_t{0});
+  for (int i = 0, j = n - 1; i < n; j = i++) {
+    const float y0 = py[j], y1 = py[i];
+    if (y0 == y1) continue;
+    const float lo = std::min(y0, y1), hi = std::max(y0, y1);
+    const int a = std::max(row0, static_cast<int>(std::clamp(std::ceil(lo), 0.f, hmax)));
+    const int b = std::min(row1, static_cast<int>(std::clamp(std::ceil(hi), 0.f, hmax)) - 1);
+    const float slope = (px[i] - px[j]) / (y1 - y0);
+    for (int y = a; y <= b; ++y) {
+      const float fy = static_cast<float>(y);
+      xs[static_cast<std::size_t>(y) * kMaxRowCrossings + counts[y]++] = px[j] + (fy - y0) * slope;
+    }
+  }
+  int bx0 = width_, bx1 = -1, by0 = -1, by1 = -1;
+  for (int y = row0; y <= row1; ++y) {
+    const int m = counts[y];
+    float* rx = xs + static_cast<std::size_t>(y) * kMaxRowCrossings;
+    if (m == 2) {
+      if (rx[0] > rx[1]) std::swap(rx[0], rx[1]);
+    } else {
+      std::sort(rx, rx + m);
+    }
+    uint8_t* row = labels_.data() + static_cast<std::size_t>(y) * width_;
+    for (int k = 0; k + 1 < m; k += 2) {
+      const int xa = static_cast<int>(std::clamp(std::ceil(rx[k]), 0.f, static_cast<float>(width_)));
+      const int xb = static_cast<int>(std::clamp(std::ceil(rx[k + 1]), 0.f, static_cast<float>(width_))) - 1;
+      if (xa > xb) continue;
+      // Finger patches give spans of a few pixels: a plain loop beats a
+      // memset call there.
+      if (xb - xa < 32)
+        for (int x = xa; x <= xb; ++x) row[x] = label;
+      else
+        std::memset(row + xa, label, static_cast<std::size_t>(xb - xa + 1));
+      bx0 = std::min(bx0, xa);
+      bx1 = std::max(bx1, xb);
+      if (by0 < 0) by0 = y;
+      by1 = y;
+    }
+  }
+  if (by0 < 0) return;
+  if (touched_.empty()) {
+    touched_ = {bx0, by0, bx1, by1};
+  } else {
+    touched_.x0 = std::min(touched_.x0, bx0);
+    touched_.x1 = std::max(touched_.x1, bx1);
+    touched_.y0 = std::min(touched_.y0, by0);
+    touched_.y1 = std::max(touched_.y1, by1);
+  }
+}
+
+void LabelRaster::fill_reference(const float* px, const float* py, int n, uint8_t label) noexcept {
   if (n < 3 || n > kMaxRasterVertices || width_ == 0) return;
   float ymin = py[0], ymax = py[0];
   for (int i = 1; i < n; ++i) {
@@ -38,7 +117,7 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
     int m = 0;
     for (int i = 0, j = n - 1; i < n; j = i++) {
       const float y0 = py[j], y1 = py[i];
-      if ((y0 <= fy) != (y1 <= fy)) xs[m++] = px[j] + (fy - y0) / (y1 - y0) * (px[i] - px[j]);
+      if ((y0 <= fy) != (y1 <= fy)) xs[m++] = px[j] + (fy - y0) * ((px[i] - px[j]) / (y1 - y0));
     }
     if (m == 2) {
       if (xs[0] > xs[1]) std::swap(xs[0], xs[1]);
@@ -63,7 +142,8 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
   }
 }
 
-void LabelRaster::count(const uint8_t* mask, int& labelled, int& overlap) const noexcept {
+// count() is in label_raster_simd.cpp.
+void LabelRaster::count_reference(const uint8_t* mask, int& labelled, int& overlap) const noexcept {
   labelled = 0;
   overlap = 0;
   if (touched_.empty()) return;

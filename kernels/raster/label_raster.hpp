@@ -20,6 +20,9 @@ class LabelRaster {
   void clear() noexcept;                  // resets the touched box only
   // Fills the polygon's pixels with `label` (overwrites). n <= kMaxRasterVertices.
   void fill(const float* x, const float* y, int n, uint8_t label) noexcept;
+  // The straightforward scan-line fill (every edge tested on every row): the
+  // reference fill() must match pixel for pixel (tests/unit/test_label_raster.cpp).
+  void fill_reference(const float* x, const float* y, int n, uint8_t label) noexcept;
 
   int width() const noexcept { return width_; }
   int height() const noexcept { return height_; }
@@ -33,12 +36,21 @@ class LabelRaster {
 
   // Number of labelled pixels, and of labelled pixels where `mask` (same size,
   // row stride = width) is non-zero: model area A_M and model-image overlap.
+  // SIMD (Highway, dynamic dispatch); exact: integer counts, identical to
+  // count_reference().
   void count(const uint8_t* mask, int& labelled, int& overlap) const noexcept;
+  void count_reference(const uint8_t* mask, int& labelled, int& overlap) const noexcept;
+
+  // fill() walks each edge over its own rows; polygons with more than this
+  // many crossings on a row fall back to fill_reference().
+  static constexpr int kMaxRowCrossings = 16;
 
  private:
   int width_ = 0, height_ = 0;
   std::vector<uint8_t> labels_;
-  std::vector<float> crossings_;
+  std::vector<float> crossings_;      // fill_reference: one row's crossings
+  std::vector<float> row_crossings_;  // fill: kMaxRowCrossings per raster row
+  std::vector<uint8_t> row_counts_;   // fill: crossings found per raster row
   PixelBox touched_;
 };
 

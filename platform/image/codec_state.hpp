@@ -1,5 +1,5 @@
 // Private to platform/image: the state a GreyDecoder owns (scratch rows, the
-// libpng arena, the reused libjpeg decompressor) and the helpers its codec
+// libpng arena, the libjpeg decompressor) and the helpers its codec
 // files share. Not part of the module's interface.
 #pragma once
 
@@ -80,5 +80,11 @@ struct GreyDecoder::State {
 
   ~State();
 };
+
+namespace detail {
+// Destroys the decompressor (if any) and creates a fresh one. False when
+// libjpeg is out of memory (no decompressor then; jpeg_created false).
+bool renew_jpeg_decompressor(GreyDecoder::State& s) noexcept;
+}  // namespace detail
 
 }  // namespace handcap::platform::image

@@ -108,6 +108,13 @@ bool create_jpeg_decompressor(GreyDecoder::State* s) noexcept {
 
 }  // namespace
 
+bool detail::renew_jpeg_decompressor(GreyDecoder::State& s) noexcept {
+  if (s.jpeg_created) jpeg_destroy_decompress(&s.jpeg);
+  s.jpeg = jpeg_decompress_struct{};
+  s.jpeg_created = create_jpeg_decompressor(&s);
+  return s.jpeg_created;
+}
+
 GreyDecoder::State::~State() {
   if (jpeg_created) jpeg_destroy_decompress(&jpeg);
 }

@@ -26,10 +26,11 @@
 // per frame): configure() sizes every buffer. PNG decoding then allocates
 // nothing: libpng's own state (png_struct, zlib's inflate window, row buffers)
 // comes from an arena owned by the decoder, reset per image (a larger-than-
-// expected request falls back to malloc). JPEG decoding reuses one
-// decompressor object; libjpeg still takes its per-image working memory
-// (Huffman tables, IDCT row buffers, about 20-60 KiB) from malloc and frees it
-// at the end of the image. Interlaced colour PNGs need the whole colour image
+// expected request falls back to malloc). JPEG decoding creates a fresh
+// decompressor per image (a reused one would lend an image the tables of the
+// images before it) and libjpeg takes its per-image working memory (Huffman
+// tables, IDCT row buffers, about 20-60 KiB) from malloc, freed at the end of
+// the image. Interlaced colour PNGs need the whole colour image
 // before the last pass: the decoder grows a colour buffer to that size the
 // first time it meets one (once, not per frame). PNM and BMP decode in place.
 #pragma once

@@ -7,7 +7,7 @@
 // setjmp discipline as in png_codec.cpp: JpegErrorManager::jump is set by the
 // function driving libjpeg (run_jpeg_decode, run_jpeg_encode), which holds only
 // trivially destructible locals; the decompressor object survives an error and
-// is reset with jpeg_abort_decompress() for the next image.
+// is replaced by a fresh one for the next image (decode_jpeg).
 #include <cstring>
 
 #include "platform/image/codec_state.hpp"
@@ -79,11 +79,18 @@ CodecResult GreyDecoder::decode_jpeg(const uint8_t* data, size_t size, const Gre
   if (data == nullptr || size == 0 || !detail::valid_target(dst)) return detail::kBadTarget;
   if (!ensure_scratch(dst.width)) return detail::kNoMemory;
   State& s = *state_;
+  // A fresh decompressor per image: libjpeg keeps the quantisation and Huffman
+  // tables an image defined in the object and uses them for a later stream
+  // that does not define its own, so with one object reused across frames a
+  // frame's pixels depended on the frames before it (and a JPEG without DQT,
+  // refused by a fresh decoder, decoded with the last frame's tables).
+  // Creating one costs a few small mallocs next to the image's working memory.
+  if (!detail::renew_jpeg_decompressor(s)) return detail::kNoMemory;
   JpegDecodeJob job{&s.jpeg, &s.jpeg_error, data, size, dst, s.row.data(), {}};
   s.jpeg_error.pub.num_warnings = 0;
   const bool ran = run_jpeg_decode(&job);
-  // Leaves the decompressor ready for the next image whatever happened (a
-  // no-op after jpeg_finish_decompress).
+  // Frees the image's working memory whatever happened (a no-op after
+  // jpeg_finish_decompress).
   jpeg_abort_decompress(&s.jpeg);
   if (!ran) return kJpegCorrupt;
   return job.early;

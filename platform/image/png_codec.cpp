@@ -73,6 +73,10 @@ struct PngDecodeJob {
 bool read_png_header(PngDecodeJob* job) noexcept {
   if (setjmp(png_jmpbuf(job->png))) return false;
   png_set_read_fn(job->png, &job->src, png_read_from_memory);
+  // Decompressed ancillary chunks (zTXt, iCCP) larger than the encoded bytes
+  // are skipped rather than inflated into libpng's memory (chunk lengths
+  // themselves are checked by chunks_fit() before libpng starts).
+  png_set_chunk_malloc_max(job->png, job->src.size);
   png_read_info(job->png, job->info);
   int depth = 0, colour = 0;
   png_get_IHDR(job->png, job->info, &job->width, &job->height, &depth, &colour, nullptr, nullptr, nullptr);
@@ -133,10 +137,29 @@ bool read_png_pixels(PngDecodeJob* job, uint8_t* row, uint8_t* image) noexcept {
   return true;
 }
 
+// True when every chunk from the signature up to IEND lies within the data.
+// libpng allocates an ancillary chunk's buffer from its length field before it
+// reads the data (a 400-byte file announcing a 600 MB tEXt chunk got a 600 MB
+// allocation); a length beyond the data is refused here instead.
+bool chunks_fit(const uint8_t* d, size_t size) noexcept {
+  const auto be32 = [](const uint8_t* p) {
+    return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | uint32_t{p[3]};
+  };
+  size_t pos = 8;
+  while (pos + 12 <= size) {
+    const uint32_t length = be32(d + pos);
+    if (length > size - pos - 12) return false;
+    if (std::memcmp(d + pos + 4, "IEND", 4) == 0) return true;
+    pos += 12 + length;
+  }
+  return false;
+}
+
 }  // namespace
 
 CodecResult GreyDecoder::decode_png(const uint8_t* data, size_t size, const GreyTarget& dst) noexcept {
   if (data == nullptr || size == 0 || !detail::valid_target(dst)) return detail::kBadTarget;
+  if (!chunks_fit(data, size)) return kPngShort;
   if (!ensure_scratch(dst.width)) return detail::kNoMemory;
   State& s = *state_;
   s.png_arena.reset();

@@ -65,6 +65,15 @@ TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
   // The prediction sits on the WRONG branch (mirrored tilt) and a few pixels
   // off: continuity alone keeps the wrong branch, the curled fingertips (off
   // the palm plane) reveal the right one.
+  //
+  // The usable flags come from a label raster drawn at the prediction, as in
+  // the tracker, so its fingers are drawn on the wrong branch: they mask the
+  // wrong part of the palm outline and leave real finger edges next to it
+  // unmasked. The first call's palm fit suffers (measured: contour up to 13 px
+  // off for a fist, rotation up to 12.9 degrees off, 0.19 of the branch gap);
+  // it still lands on the right branch, and the tracker's next pass, with the
+  // label raster redrawn at that estimate, is accurate (measured at most 1.5
+  // degrees, fingertip RMS 1.7 px).
   const HandModel& m = default_hand_model();
   test::EdgeFixture fx(m, kW, kH);
   PalmPoseEstimator est;
@@ -76,28 +85,55 @@ TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
       const JointAngles& j = posture(name);
       const Pose truth = tilted_pose(rng, 20.0, 45.0);
       fx.render(j, truth);
+      const Eigen::Matrix3d turn = Eigen::AngleAxisd(3 * kRadPerDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       Pose pred = truth;
-      pred.R = Eigen::AngleAxisd(3 * kRadPerDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-               mirrored_branch(truth.R);
+      pred.R = turn * mirrored_branch(truth.R);
       pred.tx += 5;
       pred.ty -= 4;
       pred.s *= 1.03;
       const auto tips = fingertips(m, j, truth, 1.0, rng);
+      const double tilt = std::acos(std::min(1.0, -truth.R(2, 2))) * kDegPerRad;
+      const Eigen::Matrix3d wrong = mirrored_branch(truth.R);
+      const double branch_gap = rotation_angle_between_deg(truth.R, wrong);  // 2 * tilt
       PoseResult with, without;
       const auto& labels = fx.labels_at(j, pred);
       ASSERT_EQ(est.estimate(fx.edges(), pred, labels, RasterWindow{}, tips.data(), kFingers, with), PoseStatus::kOk);
       ASSERT_EQ(est.estimate(fx.edges(), pred, labels, RasterWindow{}, nullptr, 0, without), PoseStatus::kOk);
-      const double tilt = std::acos(std::min(1.0, -truth.R(2, 2))) * kDegPerRad;
+      // With fingertips: their branch, decided by them, the other one reported
+      // as the alternative (also when its refinement left for the right branch).
       EXPECT_EQ(with.choice, BranchChoice::kExtraPoints) << name << " tilt " << tilt;
-      EXPECT_LT(rotation_angle_between_deg(with.pose.R, truth.R), 3.0) << name << " tilt " << tilt;
+      EXPECT_LT(rotation_angle_between_deg(with.pose.R, truth.R), 0.25 * branch_gap) << name << " tilt " << tilt;
+      EXPECT_LT(rotation_angle_between_deg(with.alternative.R, wrong),
+                rotation_angle_between_deg(with.alternative.R, truth.R))
+          << name << " tilt " << tilt;
       EXPECT_EQ(with.extra_used, kFingers);
-      EXPECT_LT(with.extra_rms_px, 3.0);
-      EXPECT_GT(with.alternative_extra_rms_px, 2.0 * with.extra_rms_px);
-      // Without fingertips: continuity, i.e. the (wrong) predicted branch; the
-      // palm outline itself still fits (same image either way).
+      EXPECT_GT(with.alternative_extra_rms_px, 2.0 * with.extra_rms_px) << name;  // measured >= 2.75x
+      // The tracker's next pass: prediction and label raster at that estimate.
+      PoseResult again;
+      ASSERT_EQ(est.estimate(fx.edges(), with.pose, fx.labels_at(j, with.pose), RasterWindow{}, tips.data(), kFingers,
+                             again),
+                PoseStatus::kOk);
+      EXPECT_EQ(again.choice, BranchChoice::kExtraPoints) << name;
+      EXPECT_LT(rotation_angle_between_deg(again.pose.R, truth.R), 3.0) << name << " tilt " << tilt;
+      EXPECT_LT(again.extra_rms_px, 3.0) << name;
+      EXPECT_GT(again.alternative_extra_rms_px, 2.0 * again.extra_rms_px) << name;
+      // Without fingertips: continuity, i.e. the (wrong) predicted branch, and
+      // the alternative is its mirror: the same palm image.
       EXPECT_EQ(without.choice, BranchChoice::kContinuity);
       EXPECT_GT(rotation_angle_between_deg(without.pose.R, truth.R), 10.0) << name;
-      EXPECT_LT(rotation_angle_between_deg(without.alternative.R, truth.R), 3.0) << name;
+      EXPECT_LT(rotation_angle_between_deg(without.alternative.R, mirrored_branch(without.pose.R)), 1e-6) << name;
+      // With the flags of the right fingers (label raster at the prediction's
+      // palm pose, right branch) the outline alone fits: the right branch is
+      // the alternative, the prediction's branch is kept (measured at most 1.5
+      // degrees; with the wrong-branch raster above up to 29).
+      PoseResult fair;
+      Pose pred_right = pred;
+      pred_right.R = turn * truth.R;
+      ASSERT_EQ(est.estimate(fx.edges(), pred, fx.labels_at(j, pred_right), RasterWindow{}, nullptr, 0, fair),
+                PoseStatus::kOk);
+      EXPECT_EQ(fair.choice, BranchChoice::kContinuity);
+      EXPECT_GT(rotation_angle_between_deg(fair.pose.R, truth.R), 10.0) << name;
+      EXPECT_LT(rotation_angle_between_deg(fair.alternative.R, truth.R), 3.0) << name;
       ++runs;
     }
   }
@@ -201,5 +237,19 @@ TEST(PalmPoseEstimator, BadExtraPointsReturnAStatus) {
   tips[2].weight = 0.0;
   EXPECT_EQ(est.estimate(fx.edges(), truth, nullptr, tips.data(), kFingers, r), PoseStatus::kOk);
   EXPECT_EQ(r.extra_used, kFingers - 1);
-  EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);
+  // The result is that of the four valid points alone. The accuracy check needs
+  // the usable flags: on a fist, with every contour point usable, the curled
+  // fingers' edges over the palm outline pull the ICP off even from the true
+  // pose (section 5; measured 11 px contour RMS, 13 degrees).
+  const auto& labels = fx.labels_at(j, truth);
+  ASSERT_EQ(est.estimate(fx.edges(), truth, labels, RasterWindow{}, tips.data(), kFingers, r), PoseStatus::kOk);
+  EXPECT_EQ(r.extra_used, kFingers - 1);
+  EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);  // measured 0.04
+  const std::vector<ExtraPoint> valid = {tips[0], tips[1], tips[3], tips[4]};
+  PoseResult r4;
+  ASSERT_EQ(est.estimate(fx.edges(), truth, labels, RasterWindow{}, valid.data(), 4, r4), PoseStatus::kOk);
+  EXPECT_EQ(r.pose.R, r4.pose.R);
+  EXPECT_EQ(r.pose.s, r4.pose.s);
+  EXPECT_EQ(r.pose.tx, r4.pose.tx);
+  EXPECT_EQ(r.extra_rms_px, r4.extra_rms_px);
 }

@@ -1,0 +1,75 @@
+// LabelRaster::count() with Highway (dynamic dispatch over the targets of
+// this architecture). Per raster row of the touched box:
+//   labelled += #{x : label[x] != 0},  overlap += #{x : label[x] != 0 and mask[x] != 0}
+// whole vectors via CountTrue, the remainder of the row in scalar code.
+// Pixels are counted in the touched box only (nothing is labelled outside it).
+// Integer counts: exactly count_reference().
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "kernels/raster/label_raster_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+
+#include <hwy/highway.h>
+
+#include "kernels/raster/label_raster.hpp"
+
+HWY_BEFORE_NAMESPACE();
+namespace handcap::kernels {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// Counts one row segment of `len` pixels with vectors of tag D; returns the
+// number of pixels consumed (a multiple of the lane count).
+template <class D>
+HWY_INLINE size_t CountRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* HWY_RESTRICT m, size_t len,
+                           size_t& l, size_t& o) {
+  const size_t lanes = hn::Lanes(d);
+  const auto zero = hn::Zero(d);
+  size_t x = 0;
+  for (; x + lanes <= len; x += lanes) {
+    const auto on = hn::Ne(hn::LoadU(d, row + x), zero);
+    l += hn::CountTrue(d, on);
+    o += hn::CountTrue(d, hn::And(on, hn::Ne(hn::LoadU(d, m + x), zero)));
+  }
+  return x;
+}
+
+void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT mask, int stride,
+                   const PixelBox& box, int* labelled, int* overlap) {
+  // Hand rows are 20-150 raster pixels: vectors of at most 32 lanes (a 64-lane
+  // AVX-512 vector would leave most rows to the scalar tail), then 16, then scalar.
+  const hn::CappedTag<uint8_t, 32> d32;
+  const hn::CappedTag<uint8_t, 16> d16;
+  const size_t len = static_cast<size_t>(box.x1 - box.x0 + 1);
+  size_t l = 0, o = 0;
+  for (int y = box.y0; y <= box.y1; ++y) {
+    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(stride) + static_cast<size_t>(box.x0);
+    const uint8_t* HWY_RESTRICT row = labels + off;
+    const uint8_t* HWY_RESTRICT m = mask + off;
+    size_t x = CountRow(d32, row, m, len, l, o);
+    x += CountRow(d16, row + x, m + x, len - x, l, o);
+    for (; x < len; ++x) {
+      const bool on = row[x] != 0;
+      l += on;
+      o += on && m[x] != 0;
+    }
+  }
+  *labelled = static_cast<int>(l);
+  *overlap = static_cast<int>(o);
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace handcap::kernels
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace handcap::kernels {
+HWY_EXPORT(CountLabelled);
+
+void LabelRaster::count(const uint8_t* mask, int& labelled, int& overlap) const noexcept {
+  labelled = 0;
+  overlap = 0;
+  if (touched_.empty()) return;
+  HWY_DYNAMIC_DISPATCH(CountLabelled)(labels_.data(), mask, width_, touched_, &labelled, &overlap);
+}
+}  // namespace handcap::kernels
+#endif

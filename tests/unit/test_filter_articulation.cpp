@@ -1,0 +1,418 @@
+// Finger articulation by sequential Monte Carlo (engine/filter/articulation_filter,
+// paper section 4.1): the importance weights of eq. 7 against the exposed
+// log f, log g and likelihoods, f and g recomputed independently from eqs. 4-6,
+// the statistics of samples drawn along a manifold and at a basis state,
+// thread-count and seed determinism for all three methods, and the filter
+// (and the joint refiner) moving the estimate toward the rendered articulation.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include "engine/filter/articulation_filter.hpp"
+#include "engine/filter/joint_refiner.hpp"
+#include "engine/space/configuration_space.hpp"
+#include "tests/unit/test_filter_fixtures.hpp"
+
+using namespace handcap;
+
+namespace {
+
+constexpr int kW = 640, kH = 480;
+constexpr double kLog2Pi = 1.8378770664093454836;
+
+struct Scene {
+  HandModel model = default_hand_model();
+  const space::ConfigurationSpace& space = space::default_space();
+  test::RenderedFrames frames{model, kW, kH};
+  HandLikelihood like;
+  Pose pose = test::frontal_pose(330, 300, 1.45, 6.0, 6.0, -4.0);
+  Scene() { like.configure(model, kW, kH, LikelihoodParams{}, 2); }
+  void show(const JointAngles& joints, uint64_t key = 1) {
+    ASSERT_EQ(frames.render(test::record(pose, joints), key), kernels::EdgeStatus::kOk);
+    like.prepare_frame(frames.maps());
+  }
+};
+
+double mean_abs_joint_error(const JointAngles& a, const JointAngles& b) {
+  double e = 0.0;
+  for (int k = 0; k < kJoints; ++k) e += std::fabs(a[k] - b[k]);
+  return e / kJoints;
+}
+
+// Weights of eq. 7 from the exposed logs: w_i ∝ exp(log L_i + log f_i - log g_i).
+void expect_weights_follow_eq7(const ArticulationFilter& f) {
+  const int n = f.particles();
+  std::vector<double> lw(n);
+  double mx = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    lw[i] = f.log_likelihoods()[i] + f.log_f()[i] - f.log_g()[i];
+    mx = std::max(mx, lw[i]);
+  }
+  ASSERT_TRUE(std::isfinite(mx));
+  double sum = 0.0, sum2 = 0.0;
+  for (int i = 0; i < n; ++i) sum += std::exp(lw[i] - mx);
+  for (int i = 0; i < n; ++i) {
+    const double w = std::exp(lw[i] - mx) / sum;
+    EXPECT_NEAR(f.weights()[i], w, 1e-12 + 1e-9 * w) << "particle " << i;
+    sum2 += w * w;
+  }
+  EXPECT_NEAR(f.estimate().ess, 1.0 / sum2, 1e-9 / sum2);
+}
+
+// log of N(x; mean, diag(sd^2)).
+double log_normal_diag(const space::ConfigVector& x, const space::ConfigVector& mean, const space::ConfigVector& sd) {
+  double q = 0.0, ld = 0.0;
+  for (int d = 0; d < x.size(); ++d) {
+    const double z = (x[d] - mean[d]) / sd[d];
+    q += z * z;
+    ld += std::log(sd[d]);
+  }
+  return -0.5 * q - ld - 0.5 * static_cast<double>(x.size()) * kLog2Pi;
+}
+
+space::ConfigVector pca_sd(const space::ConfigurationSpace& sp, double scale) {
+  space::ConfigVector sd(sp.dim());
+  for (int d = 0; d < sp.dim(); ++d) sd[d] = scale * std::sqrt(sp.variances()[d]);
+  return sd;
+}
+
+// A configuration in the middle of a manifold (not at a basis state): the
+// midpoint of the open hand and the fist, moved a little toward the index.
+space::ConfigVector mid_manifold_point(const space::ConfigurationSpace& sp) {
+  const int open = 0, fist = static_cast<int>(sp.basis().size()) - 1;
+  return 0.5 * sp.basis()[open].x + 0.3 * sp.basis()[fist].x + 0.2 * sp.basis()[2].x;
+}
+
+struct MomentStats {
+  double n = 0, mean = 0, var = 0;
+};
+MomentStats moments(const std::vector<double>& v) {
+  MomentStats m;
+  m.n = static_cast<double>(v.size());
+  for (double x : v) m.mean += x;
+  m.mean /= m.n;
+  for (double x : v) m.var += (x - m.mean) * (x - m.mean);
+  m.var /= m.n - 1;
+  return m;
+}
+
+}  // namespace
+
+TEST(ArticulationFilter, ImportanceWeightsFollowEq7) {
+  // Weights against the exposed logs for every method, and, for the
+  // manifold method on its first step after reset, f and g recomputed from
+  // the paper's densities: f = N(x0, (dynamics sd)^2) (the start's prior),
+  // g = alpha f + (1 - alpha) N(s; s_t, sigma) N(x; X~(s), Sigma) (eqs. 4-6).
+  Scene sc;
+  sc.show(test::named_posture("grasp"), 3);
+  tbb::task_arena arena(2);
+  const space::ConfigurationSpace& sp = sc.space;
+  for (const ArticulationMethod method :
+       {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
+    FilterParams fp;
+    fp.method = method;
+    fp.particles = 400;
+    ArticulationFilter f;
+    f.configure(sp, sc.model, fp, &sc.like, &arena);
+    f.reset(clamp_to_limits(sc.model, sp.to_joints(mid_manifold_point(sp))));
+    const space::ConfigVector x0 = f.estimate().x;
+    ASSERT_EQ(f.step(sc.pose, 1, 0), FilterStatus::kOk);
+    expect_weights_follow_eq7(f);
+    if (method == ArticulationMethod::kCondensation || method == ArticulationMethod::kRandomSearch) {
+      for (int i = 0; i < f.particles(); ++i) {
+        EXPECT_EQ(f.log_f()[i], 0.0);
+        EXPECT_EQ(f.log_g()[i], 0.0);
+      }
+    }
+    if (method == ArticulationMethod::kRandomSearch) {
+      // The best sample is the estimate.
+      const auto& ll = f.log_likelihoods();
+      const int best = static_cast<int>(std::max_element(ll.begin(), ll.end()) - ll.begin());
+      EXPECT_EQ(f.estimate().x, f.particle(best));
+      EXPECT_DOUBLE_EQ(f.estimate().log_likelihood, ll[best] * sc.like.params().temperature);
+    }
+    if (method != ArticulationMethod::kManifold) continue;
+
+    const space::ManifoldPoint centre = sp.nearest_manifold(x0);
+    ASSERT_GT(centre.s, fp.basis_radius);
+    ASSERT_LT(centre.s, 1.0 - fp.basis_radius);
+    EXPECT_EQ(f.estimate().manifold, centre.manifold);
+    EXPECT_DOUBLE_EQ(f.estimate().s, centre.s);
+    const auto& bi = sp.basis()[centre.i].x;
+    const auto& bj = sp.basis()[centre.j].x;
+    const space::ConfigVector f_sd = pca_sd(sp, fp.dynamics_scale), walk_sd = pca_sd(sp, fp.walk_scale);
+    int manifold_samples = 0;
+    for (int i = 0; i < f.particles(); ++i) {
+      const space::ConfigVector x = f.particle(i);
+      const double lf = log_normal_diag(x, x0, f_sd);
+      EXPECT_NEAR(f.log_f()[i], lf, 1e-9 * std::fabs(lf)) << i;
+      // Manifold component: the drawn s for manifold samples, the projection otherwise.
+      double s = f.particle_s(i);
+      if (s != 0.0) {
+        ++manifold_samples;
+      } else {
+        const space::ConfigVector e = bi - bj;
+        s = (x - bj).dot(e) / e.squaredNorm();
+      }
+      const double ds = (s - centre.s) / fp.sigma_s;
+      const double lm = -0.5 * ds * ds - std::log(fp.sigma_s) - 0.5 * kLog2Pi +
+                        log_normal_diag(x, s * bi + (1.0 - s) * bj, walk_sd);
+      const double a = fp.prior_fraction;
+      const double lg = std::log(a * std::exp(lf) + (1.0 - a) * std::exp(lm));
+      EXPECT_NEAR(f.log_g()[i], lg, 1e-8 * std::fabs(lg)) << i;
+    }
+    EXPECT_GT(manifold_samples, 200);
+  }
+}
+
+TEST(ArticulationFilter, ManifoldSamplesFollowEqs4To6) {
+  // Mid-manifold: s ~ N(s_t, sigma_s) (eq. 4), X~ = s b_i + (1 - s) b_j (eq. 5),
+  // X ~ N(X~, walk^2 diag(variances)) (eq. 6), on a (1 - alpha) share of the
+  // samples; the rest are the previous posterior (here the start) plus the
+  // dynamics random walk.
+  Scene sc;
+  sc.show(test::named_posture("grasp"), 4);
+  tbb::task_arena arena(2);
+  const space::ConfigurationSpace& sp = sc.space;
+  FilterParams fp;
+  fp.particles = 3000;
+  ArticulationFilter f;
+  f.configure(sp, sc.model, fp, &sc.like, &arena);
+  f.reset(clamp_to_limits(sc.model, sp.to_joints(mid_manifold_point(sp))));
+  const space::ConfigVector x0 = f.estimate().x;
+  const space::ManifoldPoint centre = sp.nearest_manifold(x0);
+  ASSERT_EQ(f.step(sc.pose, 7, 0), FilterStatus::kOk);
+  const auto& bi = sp.basis()[centre.i].x;
+  const auto& bj = sp.basis()[centre.j].x;
+  std::vector<double> s_values, within;
+  std::vector<std::vector<double>> walk(sp.dim()), prior(sp.dim());
+  for (int i = 0; i < f.particles(); ++i) {
+    const space::ConfigVector x = f.particle(i);
+    const double s = f.particle_s(i);
+    if (s != 0.0) {
+      s_values.push_back(s);
+      within.push_back(std::fabs(s - centre.s) < fp.sigma_s ? 1.0 : 0.0);
+      const space::ConfigVector r = x - (s * bi + (1.0 - s) * bj);
+      for (int d = 0; d < sp.dim(); ++d) walk[d].push_back(r[d] / (fp.walk_scale * std::sqrt(sp.variances()[d])));
+    } else {
+      for (int d = 0; d < sp.dim(); ++d)
+        prior[d].push_back((x[d] - x0[d]) / (fp.dynamics_scale * std::sqrt(sp.variances()[d])));
+    }
+  }
+  const double n = f.particles(), a = fp.prior_fraction;
+  const double m = static_cast<double>(s_values.size());
+  // Share of manifold samples: binomial, 5 sd.
+  EXPECT_NEAR(m / n, 1.0 - a, 5.0 * std::sqrt(a * (1 - a) / n));
+  const MomentStats st = moments(s_values);
+  // (Measured: 2048 manifold samples, s_t 0.666, mean s 0.6696, sd 0.1204.)
+  // Mean within 5 standard errors; variance ratio within 5 sd of its sampling
+  // distribution (sqrt(2 / m) ~ 0.03 for m ~ 2100).
+  EXPECT_NEAR(st.mean, centre.s, 5.0 * fp.sigma_s / std::sqrt(m));
+  EXPECT_NEAR(st.var / (fp.sigma_s * fp.sigma_s), 1.0, 5.0 * std::sqrt(2.0 / m));
+  // Gaussian shape: P(|s - s_t| < sigma) = 0.6827.
+  EXPECT_NEAR(moments(within).mean, 0.6827, 5.0 * std::sqrt(0.6827 * 0.3173 / m));
+  for (int d = 0; d < sp.dim(); ++d) {
+    const MomentStats w = moments(walk[d]), p = moments(prior[d]);
+    EXPECT_NEAR(w.mean, 0.0, 5.0 / std::sqrt(w.n)) << "walk, axis " << d;
+    EXPECT_NEAR(w.var, 1.0, 5.0 * std::sqrt(2.0 / w.n)) << "walk, axis " << d;
+    EXPECT_NEAR(p.mean, 0.0, 5.0 / std::sqrt(p.n)) << "prior, axis " << d;
+    EXPECT_NEAR(p.var, 1.0, 5.0 * std::sqrt(2.0 / p.n)) << "prior, axis " << d;
+  }
+}
+
+TEST(ArticulationFilter, AtABasisStateSamplesPickAManifoldFromItUniformly) {
+  // At b_k (section 4.1): each sample picks one of the manifolds that start at
+  // b_k with equal probability and draws s around b_k's end of it. The walk is
+  // made negligible so each sample's manifold can be read off its position.
+  Scene sc;
+  sc.show(test::named_posture("open"), 5);
+  tbb::task_arena arena(2);
+  const space::ConfigurationSpace& sp = sc.space;
+  const int k = 0;  // the open hand
+  const std::vector<int>& from_k = sp.manifolds_from(k);
+  ASSERT_GE(from_k.size(), 5u);
+  FilterParams fp;
+  fp.particles = 2000;
+  fp.prior_fraction = 0.0;
+  fp.walk_scale = 1e-7;
+  ArticulationFilter f;
+  f.configure(sp, sc.model, fp, &sc.like, &arena);
+  f.reset(sp.basis()[k].joints);
+  ASSERT_LT((f.estimate().x - sp.basis()[k].x).norm(), 1e-9);
+  ASSERT_EQ(f.step(sc.pose, 3, 0), FilterStatus::kOk);
+  std::vector<int> counts(from_k.size(), 0);
+  std::vector<double> offsets;  // s - s(b_k) on the chosen manifold
+  int identified = 0;
+  for (int i = 0; i < f.particles(); ++i) {
+    const space::ConfigVector x = f.particle(i);
+    const double s = f.particle_s(i);
+    double best = 1e300, second = 1e300;
+    size_t best_m = 0;
+    for (size_t q = 0; q < from_k.size(); ++q) {
+      const double r = (x - sp.on_manifold(from_k[q], s)).norm();
+      if (r < best) {
+        second = best;
+        best = r;
+        best_m = q;
+      } else {
+        second = std::min(second, r);
+      }
+    }
+    ASSERT_LT(best, 1e-4) << "sample " << i << " is on no manifold from b_k";
+    if (second < 100.0 * best + 1e-3) continue;  // too close to b_k to tell the lines apart (measured: none)
+    ++counts[best_m];
+    ++identified;
+    const double s_k = sp.manifolds()[from_k[best_m]].first == k ? 1.0 : 0.0;
+    offsets.push_back(s - s_k);
+  }
+  ASSERT_GT(identified, 1900);  // measured 2000 of 2000
+  // Uniform choice: chi-square with |from_k| - 1 degrees of freedom below its
+  // 99.9% quantile (df 26: 54.05; measured 34.7).
+  const double expect = static_cast<double>(identified) / from_k.size();
+  double chi2 = 0.0;
+  for (int c : counts) chi2 += (c - expect) * (c - expect) / expect;
+  ASSERT_EQ(from_k.size(), 27u);
+  EXPECT_LT(chi2, 54.05);
+  // s around b_k's end: mean 0, sd sigma_s (5 sd of the sample sd: 8%).
+  const MomentStats st = moments(offsets);
+  EXPECT_NEAR(st.mean, 0.0, 5.0 * fp.sigma_s / std::sqrt(st.n));
+  EXPECT_NEAR(std::sqrt(st.var), fp.sigma_s, 0.08 * fp.sigma_s);
+}
+
+TEST(ArticulationFilter, SameOutputForOneAndTwoThreadsAndForASeed) {
+  Scene sc;
+  const JointAngles& start = test::named_posture("open");
+  const JointAngles& target = test::named_posture("grasp");
+  std::vector<kernels::EdgeMaps> frames;
+  for (int k = 0; k < 3; ++k) {
+    JointAngles j = start;
+    for (int q = 0; q < kJoints; ++q) j[q] += (k + 1) / 3.0 * (target[q] - start[q]);
+    sc.show(j, 60 + k);
+    frames.push_back(sc.frames.maps());
+  }
+  struct Run {
+    std::vector<double> weights, log_like;
+    std::vector<space::ConfigVector> estimates;
+  };
+  auto run = [&](ArticulationMethod method, int threads, uint64_t seed) {
+    tbb::task_arena arena(threads);
+    HandLikelihood like;
+    like.configure(sc.model, kW, kH, LikelihoodParams{}, threads);
+    FilterParams fp;
+    fp.method = method;
+    fp.particles = 600;  // enough work for the second thread to take part
+    fp.seed = seed;
+    ArticulationFilter f;
+    f.configure(sc.space, sc.model, fp, &like, &arena);
+    f.reset(start);
+    Run r;
+    for (int k = 0; k < 3; ++k) {
+      like.prepare_frame(frames[k]);
+      EXPECT_EQ(f.step(sc.pose, 10 + k, 0), FilterStatus::kOk);
+      r.estimates.push_back(f.estimate().x);
+    }
+    r.weights = f.weights();
+    r.log_like = f.log_likelihoods();
+    // Whether the second thread took part depends on the scheduler (on a
+    // loaded machine TBB may run every block on one thread), so it is not
+    // asserted; 600 particles in blocks give it the chance on an idle machine.
+    return r;
+  };
+  for (const ArticulationMethod method :
+       {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
+    const Run one = run(method, 1, 5), two = run(method, 2, 5), again = run(method, 2, 5), other = run(method, 2, 6);
+    EXPECT_EQ(one.weights, two.weights) << method_name(method);
+    EXPECT_EQ(one.log_like, two.log_like) << method_name(method);
+    EXPECT_EQ(one.estimates, two.estimates) << method_name(method);
+    EXPECT_EQ(two.log_like, again.log_like) << method_name(method);
+    EXPECT_EQ(two.estimates, again.estimates) << method_name(method);
+    EXPECT_NE(two.log_like, other.log_like) << method_name(method);
+    EXPECT_NE(two.estimates.back(), other.estimates.back()) << method_name(method);
+  }
+}
+
+TEST(ArticulationFilter, EstimateMovesTowardTheRenderedArticulation) {
+  // Start open, the frame shows "grasp": six SMC steps on the same frame at
+  // least halve the mean joint error, for each method with 150 samples
+  // (measured 25.4 -> manifold 9.9, condensation 10.4, random 9.5 deg; the
+  // best point of the 9-D space plus the start's residual, which reset()
+  // keeps, is 6.9 deg off).
+  Scene sc;
+  const JointAngles& start = test::named_posture("open");
+  const JointAngles truth = clamp_to_limits(sc.model, test::named_posture("grasp"));
+  sc.show(truth, 70);
+  tbb::task_arena arena(2);
+  const double before = mean_abs_joint_error(start, truth);
+  for (const ArticulationMethod method :
+       {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
+    FilterParams fp;
+    fp.method = method;
+    fp.particles = 150;
+    ArticulationFilter f;
+    f.configure(sc.space, sc.model, fp, &sc.like, &arena);
+    f.reset(start);
+    for (int k = 0; k < 6; ++k) ASSERT_EQ(f.step(sc.pose, 1 + k, 0), FilterStatus::kOk);
+    EXPECT_LT(mean_abs_joint_error(f.estimate().joints, truth), 0.5 * before) << method_name(method);
+  }
+}
+
+TEST(ArticulationFilter, ResetAndRefinedKeepJointsOutsideTheSpace) {
+  Scene sc;
+  tbb::task_arena arena(1);
+  ArticulationFilter f;
+  f.configure(sc.space, sc.model, FilterParams{}, &sc.like, &arena);
+  // A posture the 9-D PCA does not hold exactly: the residual keeps it.
+  JointAngles j = test::named_posture("pinch");
+  j[joint_index(kIndex, kAbd)] = 12.0;
+  f.reset(j);
+  EXPECT_EQ(f.estimate().x, sc.space.from_joints(j));
+  for (int i = 0; i < f.particles(); ++i) EXPECT_EQ(f.particle(i), f.estimate().x);
+  const JointAngles back = f.joints_of(f.estimate().x);
+  for (int k = 0; k < kJoints; ++k) EXPECT_NEAR(back[k], j[k], 1e-9) << k;
+  EXPECT_GT(mean_abs_joint_error(sc.space.to_joints(f.estimate().x), j), 0.1);  // it is outside the space
+  // set_refined: the estimate becomes the joints (clamped), the proposal centre their projection.
+  JointAngles r = test::named_posture("hook");
+  r[joint_index(kMiddle, kFlex2)] = 150.0;  // beyond the limit
+  f.set_refined(r);
+  EXPECT_EQ(f.estimate().joints, clamp_to_limits(sc.model, r));
+  EXPECT_EQ(f.estimate().x, sc.space.from_joints(r));
+  EXPECT_EQ(f.joints_of(f.estimate().x), clamp_to_limits(sc.model, r));
+}
+
+TEST(FilterJointRefiner, RefinesPerturbedFingersAndIgnoresTheThreadCount) {
+  Scene sc;
+  const JointAngles truth = clamp_to_limits(sc.model, test::named_posture("grasp"));
+  sc.show(truth, 80);
+  JointAngles start = truth;
+  // Finger joints the image pins down (the thumb's are weakly observed from
+  // the front and not perturbed).
+  const int perturbed[] = {joint_index(kIndex, kFlex2), joint_index(kMiddle, kFlex1), joint_index(kRing, kFlex2),
+                           joint_index(kLittle, kAbd)};
+  const double offsets[] = {25.0, -20.0, -20.0, 10.0};
+  for (int q = 0; q < 4; ++q) start[perturbed[q]] += offsets[q];
+  start = clamp_to_limits(sc.model, start);
+  JointRefiner seq, par;
+  tbb::task_arena arena(2);
+  seq.configure(sc.model, &sc.like, nullptr, JointRefineParams{});
+  par.configure(sc.model, &sc.like, &arena, JointRefineParams{});
+  JointAngles a = start, b = start;
+  const int evals = seq.refine(sc.pose, a, nullptr, true, 0);
+  par.refine(sc.pose, b, nullptr, true, 0);
+  EXPECT_EQ(a, b);
+  EXPECT_GT(evals, 0);
+  const double before = mean_abs_joint_error(start, truth), after = mean_abs_joint_error(a, truth);
+  // Measured: 3.75 -> 1.05 deg mean, the perturbed joints back within 2 deg
+  // (185 likelihood evaluations).
+  EXPECT_LT(after, 0.5 * before);
+  for (int q = 0; q < 4; ++q) EXPECT_NEAR(a[perturbed[q]], truth[perturbed[q]], 4.0) << "joint " << perturbed[q];
+  EXPECT_GT(sc.like.evaluate(sc.pose, a, 0).total, sc.like.evaluate(sc.pose, start, 0).total);
+  for (int k = 0; k < kJoints; ++k) {
+    const auto& lim = sc.model.fingers[k / kJointsPerFinger].limits[k % kJointsPerFinger];
+    EXPECT_GE(a[k], lim.lo);
+    EXPECT_LE(a[k], lim.hi);
+  }
+}

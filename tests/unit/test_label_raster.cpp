@@ -1,0 +1,123 @@
+// LabelRaster: the edge-walking fill() and the SIMD count() against their
+// straightforward references, pixel for pixel and count for count.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "kernels/raster/label_raster.hpp"
+
+namespace handcap {
+namespace {
+
+using kernels::LabelRaster;
+
+// A random star-shaped (often non-convex) polygon, partly off the raster at times.
+void random_polygon(std::mt19937& rng, int n, std::vector<float>& x, std::vector<float>& y) {
+  std::uniform_real_distribution<float> cx(-20.f, 180.f), cy(-20.f, 140.f), r(2.f, 70.f), jitter(-0.3f, 0.3f);
+  const float x0 = cx(rng), y0 = cy(rng);
+  x.resize(n);
+  y.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const float a = 6.2831853f * (static_cast<float>(i) + jitter(rng)) / static_cast<float>(n);
+    const float rad = r(rng);
+    x[i] = x0 + rad * std::cos(a);
+    y[i] = y0 + rad * std::sin(a);
+  }
+  // Exact integers and half-integers exercise the half-open sampling rule.
+  if (rng() % 4 == 0)
+    for (int i = 0; i < n; ++i) {
+      x[i] = std::round(2.f * x[i]) / 2.f;
+      y[i] = std::round(2.f * y[i]) / 2.f;
+    }
+}
+
+TEST(LabelRaster, EdgeWalkingFillEqualsTheReferenceScanLineFill) {
+  std::mt19937 rng(7);
+  LabelRaster fast, ref;
+  fast.configure(160, 120);
+  ref.configure(160, 120);
+  std::vector<float> x, y;
+  int nonempty = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    fast.clear();
+    ref.clear();
+    const int polygons = 1 + static_cast<int>(rng() % 16);
+    for (int p = 0; p < polygons; ++p) {
+      const int n = 3 + static_cast<int>(rng() % 14);  // 3..16: the edge-walking path
+      random_polygon(rng, n, x, y);
+      const auto label = static_cast<uint8_t>(1 + p);
+      fast.fill(x.data(), y.data(), n, label);
+      ref.fill_reference(x.data(), y.data(), n, label);
+    }
+    ASSERT_EQ(0, std::memcmp(fast.labels(), ref.labels(), 160 * 120)) << "trial " << trial;
+    EXPECT_EQ(fast.touched().empty(), ref.touched().empty());
+    if (!ref.touched().empty()) {
+      ++nonempty;
+      EXPECT_EQ(fast.touched().x0, ref.touched().x0);
+      EXPECT_EQ(fast.touched().y0, ref.touched().y0);
+      EXPECT_EQ(fast.touched().x1, ref.touched().x1);
+      EXPECT_EQ(fast.touched().y1, ref.touched().y1);
+    }
+  }
+  EXPECT_GT(nonempty, 300);
+}
+
+TEST(LabelRaster, LargePolygonsFallBackToTheReference) {
+  std::mt19937 rng(3);
+  LabelRaster fast, ref;
+  fast.configure(160, 120);
+  ref.configure(160, 120);
+  std::vector<float> x, y;
+  random_polygon(rng, 40, x, y);
+  fast.fill(x.data(), y.data(), 40, 9);
+  ref.fill_reference(x.data(), y.data(), 40, 9);
+  EXPECT_EQ(0, std::memcmp(fast.labels(), ref.labels(), 160 * 120));
+}
+
+TEST(LabelRaster, NonFiniteOrOffRasterVerticesDrawNothing) {
+  LabelRaster r;
+  r.configure(64, 48);
+  const float nan = std::nanf("");
+  const float x[4] = {10, 20, nan, 10}, y[4] = {10, 10, 20, 20};
+  r.fill(x, y, 4, 1);
+  EXPECT_TRUE(r.touched().empty());
+  const float fx[4] = {-1e30f, -1e29f, -1e29f, -1e30f}, fy[4] = {-1e30f, -1e30f, 1e30f, 1e30f};
+  r.fill(fx, fy, 4, 1);
+  EXPECT_TRUE(r.touched().empty());
+  const float bx[4] = {-1e30f, 1e30f, 1e30f, -1e30f}, by[4] = {-1e30f, -1e30f, 1e30f, 1e30f};
+  r.fill(bx, by, 4, 2);  // covers the whole raster
+  int labelled = 0, overlap = 0;
+  std::vector<uint8_t> mask(64 * 48, 1);
+  r.count(mask.data(), labelled, overlap);
+  EXPECT_EQ(labelled, 64 * 48);
+  EXPECT_EQ(overlap, 64 * 48);
+}
+
+TEST(LabelRaster, SimdCountEqualsTheReferenceCount) {
+  std::mt19937 rng(11);
+  LabelRaster r;
+  r.configure(161, 119);  // odd width: rows end in a partial vector
+  std::vector<uint8_t> mask(161 * 119);
+  std::vector<float> x, y;
+  for (int trial = 0; trial < 200; ++trial) {
+    r.clear();
+    for (auto& m : mask) m = (rng() % 3 == 0) ? 0 : static_cast<uint8_t>(1 + rng() % 200);
+    const int polygons = 1 + static_cast<int>(rng() % 6);
+    for (int p = 0; p < polygons; ++p) {
+      const int n = 3 + static_cast<int>(rng() % 8);
+      random_polygon(rng, n, x, y);
+      r.fill(x.data(), y.data(), n, static_cast<uint8_t>(1 + p));
+    }
+    int l = -1, o = -1, lr = -2, orf = -2;
+    r.count(mask.data(), l, o);
+    r.count_reference(mask.data(), lr, orf);
+    ASSERT_EQ(l, lr) << "trial " << trial;
+    ASSERT_EQ(o, orf) << "trial " << trial;
+  }
+}
+
+}  // namespace
+}  // namespace handcap

@@ -1,0 +1,254 @@
+// The divide-and-conquer tracker (engine/tracker/hand_tracker, paper section 5)
+// and the automatic initialisation (engine/tracker/auto_init) on short
+// synthetic sequences (engine/synth, paper section 6.1) run through the
+// product's edge stage: accuracy from the true initial state, thread-count
+// determinism, the open hand found at an unknown place / turn / scale, and
+// blank frames reported as non-ok rows with tracking recovering after them.
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "engine/eval/accuracy.hpp"
+#include "engine/io/pose_csv.hpp"
+#include "engine/model/kinematics.hpp"
+#include "engine/space/configuration_space.hpp"
+#include "engine/synth/synth.hpp"
+#include "engine/tracker/auto_init.hpp"
+#include "engine/tracker/hand_tracker.hpp"
+#include "engine/tracker/result_writer.hpp"
+#include "engine/tracker/track_input.hpp"
+#include "engine/tracker/track_loop.hpp"
+#include "kernels/random/counter_rng.hpp"
+#include "tests/support/test_support.hpp"
+#include "tests/unit/test_filter_fixtures.hpp"
+
+using namespace handcap;
+
+namespace {
+
+constexpr int kW = 640, kH = 480;
+
+double joint_error(const JointAngles& a, const JointAngles& b) {
+  double e = 0.0;
+  for (int k = 0; k < kJoints; ++k) e += std::fabs(a[k] - b[k]);
+  return e / kJoints;
+}
+
+double keypoint_error(const HandModel& m, const FrameResult& r, const PoseRecord& truth) {
+  const auto t = project_keypoints(m, truth.pose, truth.joints);
+  double e = 0.0;
+  for (int k = 0; k < kKeypoints; ++k) e += (r.keypoints[k] - t[k]).norm();
+  return e / kKeypoints;
+}
+
+synth::MotionOptions motion(int frames, uint64_t seed, double speed) {
+  synth::MotionOptions mo;
+  mo.frames = frames;
+  mo.seed = seed;
+  mo.width = kW;
+  mo.height = kH;
+  mo.speed = speed;  // > 1: the fingers start moving within the first frames
+  return mo;
+}
+
+struct Track {
+  std::vector<FrameResult> results;
+  std::vector<PoseRecord> rows;  // as PoseRecords, for evaluate_accuracy
+};
+
+Track track_sequence(const HandModel& model, const std::vector<PoseRecord>& truth, int threads) {
+  // The edge stage exactly as `handcap track` configures it.
+  test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
+  HandTracker tracker;
+  tracker.configure(model, space::default_space(), kW, kH, TrackerParams{}, threads);
+  tracker.reset(truth[0].pose, truth[0].joints);
+  Track t;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    frames.render(truth[f], 1000 + f);
+    FrameResult r;
+    tracker.track(frames.maps(), f, r);
+    t.results.push_back(r);
+    PoseRecord rec;
+    rec.frame = static_cast<int>(f);
+    rec.pose = r.pose;
+    rec.joints = r.joints;
+    rec.status = status_text(r.status);
+    t.rows.push_back(rec);
+  }
+  return t;
+}
+
+}  // namespace
+
+TEST(HandTracker, TracksASyntheticSequenceFromTheTrueInitialState) {
+  const HandModel& model = default_hand_model();
+  const std::vector<PoseRecord> truth = synth::make_motion(model, motion(20, 3, 2.0));
+  // The sequence moves the fingers (not a rigid open hand all along).
+  ASSERT_GT(joint_error(truth.front().joints, truth.back().joints), 5.0);
+  const Track t = track_sequence(model, truth, 2);
+  double worst_kp = 0.0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    EXPECT_EQ(t.results[f].status, TrackStatus::kOk) << "frame " << f;
+    EXPECT_EQ(t.results[f].frame, f);
+    EXPECT_GT(t.results[f].score, 0.9) << "frame " << f;  // measured >= 0.949
+    worst_kp = std::max(worst_kp, keypoint_error(model, t.results[f], truth[f]));
+  }
+  const AccuracyReport acc = evaluate_accuracy(model, truth, t.rows);
+  EXPECT_EQ(acc.frames, 20);
+  EXPECT_EQ(acc.not_ok, 0);
+  // Measured: joints 3.95 deg, keypoints 1.50 px (worst frame 6.61), tx 0.05,
+  // ty 0.11 px, psi 0.05, 3-D rotation 1.67 deg. (Faster finger motion is
+  // followed less well: at this speed some seeds reach 8-10 deg, e.g. a hook
+  // curl that the likelihood scores below an MCP flexion of the same
+  // projected length.)
+  EXPECT_LT(acc.joints_mean, 5.5);
+  EXPECT_LT(acc.keypoints, 2.5);
+  EXPECT_LT(worst_kp, 10.0);
+  EXPECT_LT(acc.tx, 1.0);
+  EXPECT_LT(acc.ty, 1.0);
+  EXPECT_LT(acc.psi, 1.0);
+  EXPECT_LT(acc.rotation3d, 3.0);
+}
+
+TEST(HandTracker, SameResultsForOneAndTwoThreads) {
+  const HandModel& model = default_hand_model();
+  const std::vector<PoseRecord> truth = synth::make_motion(model, motion(5, 8, 2.0));
+  const Track a = track_sequence(model, truth, 1), b = track_sequence(model, truth, 2);
+  for (size_t f = 0; f < truth.size(); ++f) {
+    EXPECT_EQ(a.results[f].joints, b.results[f].joints) << f;
+    EXPECT_EQ(a.results[f].pose.R, b.results[f].pose.R) << f;
+    EXPECT_EQ(a.results[f].pose.tx, b.results[f].pose.tx) << f;
+    EXPECT_EQ(a.results[f].pose.ty, b.results[f].pose.ty) << f;
+    EXPECT_EQ(a.results[f].pose.s, b.results[f].pose.s) << f;
+    EXPECT_EQ(a.results[f].log_likelihood, b.results[f].log_likelihood) << f;
+    EXPECT_EQ(a.results[f].ess, b.results[f].ess) << f;
+  }
+}
+
+TEST(HandFinder, FindsAnOpenHandAtAnUnknownPlaceTurnAndScale) {
+  const HandModel& model = default_hand_model();
+  test::RenderedFrames frames(model, kW, kH);
+  HandLikelihood like;
+  like.configure(model, kW, kH, LikelihoodParams{}, 1);
+  HandFinder finder;
+  finder.configure(model, synth::open_posture(), AutoInitParams{});
+  kernels::CounterRng rng(99);
+  double worst_px = 0, worst_deg = 0, worst_scale = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    // Anywhere the hand fits, any turn (fingers up, sideways or down), a range of sizes.
+    const double s = 0.9 + 0.6 * rng.uniform();
+    const double psi = -180.0 + 360.0 * rng.uniform();
+    const Pose truth = test::frontal_pose(220 + 200 * rng.uniform(), 170 + 140 * rng.uniform(), s, psi);
+    ASSERT_EQ(frames.render(test::record(truth, synth::open_posture()), 500 + trial), kernels::EdgeStatus::kOk);
+    like.prepare_frame(frames.maps());
+    FoundHand found;
+    EXPECT_TRUE(finder.find_open_hand(frames.maps(), like, 0, found)) << "trial " << trial << " iou " << found.iou;
+    const double dpx = std::hypot(found.pose.tx - truth.tx, found.pose.ty - truth.ty);
+    const double ddeg = rotation_angle_between_deg(found.pose.R, truth.R);
+    const double dscale = std::fabs(found.pose.s / truth.s - 1.0);
+    worst_px = std::max(worst_px, dpx);
+    worst_deg = std::max(worst_deg, ddeg);
+    worst_scale = std::max(worst_scale, dscale);
+    EXPECT_GT(found.iou, 0.93);  // measured >= 0.972
+  }
+  // Measured worst: 0.24 px, 0.15 deg, 0.3% scale.
+  EXPECT_LT(worst_px, 2.0);
+  EXPECT_LT(worst_deg, 1.5);
+  EXPECT_LT(worst_scale, 0.015);
+  // No hand: nothing found.
+  frames.render(test::record(test::frontal_pose(320, 240, 1.2), synth::open_posture()), 7, true);
+  like.prepare_frame(frames.maps());
+  FoundHand none;
+  EXPECT_FALSE(finder.find_open_hand(frames.maps(), like, 0, none));
+}
+
+TEST(HandTracker, AutomaticInitialisationStartsTracking) {
+  // No initial state: the tracker searches, finds the open hand on the first
+  // frame and tracks from there.
+  const HandModel& model = default_hand_model();
+  synth::MotionOptions mo = motion(6, 21, 1.0);
+  mo.random_start = true;
+  mo.rigid = true;
+  const std::vector<PoseRecord> truth = synth::make_motion(model, mo);
+  test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
+  HandTracker tracker;
+  tracker.configure(model, space::default_space(), kW, kH, TrackerParams{}, 2);
+  tracker.start_searching();
+  EXPECT_FALSE(tracker.initialised());
+  for (size_t f = 0; f < truth.size(); ++f) {
+    frames.render(truth[f], 2000 + f);
+    FrameResult r;
+    tracker.track(frames.maps(), f, r);
+    const double kp = keypoint_error(model, r, truth[f]);
+    EXPECT_EQ(r.status, TrackStatus::kOk) << "frame " << f;
+    EXPECT_LT(kp, 2.0) << "frame " << f;  // measured <= 0.46 px
+  }
+  EXPECT_TRUE(tracker.initialised());
+}
+
+TEST(HandTracker, BlankFramesGiveNoHandRowsAndTrackingRecovers) {
+  // End to end through the sequence folder (`handcap synth --blank 5:4`), the
+  // sequential track loop and the result writer: the rows of the blanked
+  // frames are not ok and hold the last estimate: no_hand, until the gap
+  // reaches search_after_lost frames and the tracker searches again
+  // (re-acquisition of the last good posture; a frame without a hand while
+  // searching says "searching"); the rows after the gap are ok and accurate.
+  const HandModel& model = default_hand_model();
+  constexpr int kFrames = 14, kFirstBlank = 5, kBlank = 4;
+  ASSERT_GE(kBlank, TrackerParams{}.search_after_lost);
+  test::TempDir dir;
+  synth::SynthOptions so;
+  so.motion = motion(kFrames, 7, 1.5);
+  so.blank = {{kFirstBlank, kBlank}};
+  synth::write_sequence(dir.path(), model, so);
+  TrackInput in = open_track_input(dir.path(), "", "");
+  ASSERT_TRUE(in.init.has_value());
+  ResultWriter writer;
+  const std::string csv = dir.file("track.csv");
+  writer.open(csv, "", in.model, in.info.width, in.info.height, 30.0);
+  TrackOptions opt;
+  opt.threads = 2;
+  const TrackSummary sum = track_sequential(in, space::default_space(), opt, writer);
+  ASSERT_TRUE(writer.close());
+  EXPECT_EQ(sum.frames, kFrames);
+  const int search_after = TrackerParams{}.search_after_lost;
+  EXPECT_EQ(sum.no_hand, search_after);
+  EXPECT_EQ(sum.searching, kBlank - search_after);
+  EXPECT_EQ(sum.ok, kFrames - kBlank);
+  const std::vector<PoseRecord> rows = read_pose_csv(csv);
+  const std::vector<PoseRecord> truth = read_pose_csv(in.truth_path);
+  ASSERT_EQ(rows.size(), static_cast<size_t>(kFrames));
+  ASSERT_EQ(truth.size(), static_cast<size_t>(kFrames));
+  double worst_kp = 0.0, worst_joints = 0.0;
+  for (int f = 0; f < kFrames; ++f) {
+    const PoseRecord& r = rows[f];
+    EXPECT_EQ(r.frame, f);
+    const bool blank = f >= kFirstBlank && f < kFirstBlank + kBlank;
+    const bool searching = blank && f >= kFirstBlank + search_after;
+    EXPECT_EQ(r.status, !blank ? "ok" : searching ? "searching" : "no_hand") << "frame " << f;
+    if (blank) {
+      // Held: the estimate of the last frame before the gap, score 0.
+      EXPECT_EQ(r.pose.tx, rows[kFirstBlank - 1].pose.tx);
+      EXPECT_EQ(r.pose.ty, rows[kFirstBlank - 1].pose.ty);
+      EXPECT_EQ(r.joints, rows[kFirstBlank - 1].joints);
+      EXPECT_EQ(r.score, 0.0);
+      continue;
+    }
+    FrameResult fr;
+    fr.keypoints = project_keypoints(model, r.pose, r.joints);
+    const double kp = keypoint_error(model, fr, truth[f]), je = joint_error(r.joints, truth[f].joints);
+    EXPECT_GT(r.score, 0.8) << "frame " << f;
+    worst_kp = std::max(worst_kp, kp);
+    worst_joints = std::max(worst_joints, je);
+  }
+  // The hand moved during the gap: the held estimate is off on the first frame after it.
+  FrameResult held;
+  held.keypoints = project_keypoints(model, rows[kFirstBlank].pose, rows[kFirstBlank].joints);
+  const double held_kp = keypoint_error(model, held, truth[kFirstBlank + kBlank]);
+  // Measured: held 5.69 px; worst ok frame 0.84 px, 4.20 deg.
+  EXPECT_GT(held_kp, 3.0);
+  EXPECT_LT(worst_kp, 2.5);
+  EXPECT_LT(worst_joints, 8.0);
+}

@@ -1,0 +1,84 @@
+// The staged pipeline (capture -> edges -> palm pose -> weighting ->
+// resampling -> output, engine/tracker/tracking_pipeline.hpp) must produce
+// exactly what running the same stages one after another produces, for any
+// thread count, and replay must never drop a frame.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "engine/io/pose_csv.hpp"
+#include "engine/model/hand_model.hpp"
+#include "engine/space/configuration_space.hpp"
+#include "engine/synth/synth.hpp"
+#include "engine/tracker/result_writer.hpp"
+#include "engine/tracker/track_input.hpp"
+#include "engine/tracker/tracking_pipeline.hpp"
+#include "tests/support/test_support.hpp"
+
+namespace handcap {
+namespace {
+
+// Every column of the pose CSV except latency_ms (wall-clock dependent).
+std::vector<std::string> rows_without_latency(const std::string& path) {
+  std::istringstream in(test::read_file(path));
+  std::string line;
+  std::vector<std::string> rows;
+  int latency_col = -1;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) cells.push_back(c);
+    if (latency_col < 0)
+      for (size_t i = 0; i < cells.size(); ++i)
+        if (cells[i] == "latency_ms") latency_col = static_cast<int>(i);
+    std::string out;
+    for (size_t i = 0; i < cells.size(); ++i)
+      if (static_cast<int>(i) != latency_col) out += cells[i] + ",";
+    rows.push_back(out);
+  }
+  return rows;
+}
+
+TEST(TrackingPipeline, IdenticalToTheSequentialStagesForAnyThreadCount) {
+  test::TempDir dir;
+  synth::SynthOptions so;
+  so.motion.frames = 24;
+  so.motion.seed = 3;
+  so.blank = {{10, 2}};  // two frames without the hand on the way
+  synth::write_sequence(dir.file("seq"), default_hand_model(), so);
+  const space::ConfigurationSpace& space = space::default_space();
+
+  std::vector<std::vector<std::string>> results;
+  for (int threads : {1, 2}) {
+    for (bool pipelined : {false, true}) {
+      TrackInput in = open_track_input(dir.file("seq"), "", "");
+      TrackOptions opt;
+      opt.threads = threads;
+      opt.edges = edge_params_for(opt);
+      const std::string out = dir.file("est_" + std::to_string(threads) + (pipelined ? "_p" : "_s") + ".csv");
+      ResultWriter writer;
+      writer.open(out, "", in.model, in.info.width, in.info.height, 30.0);
+      if (pipelined) {
+        PipelineRunOptions run;
+        run.writer = &writer;
+        const PipelineRunResult r = track_pipelined(in, space, opt, run);
+        EXPECT_EQ(r.summary.frames, 24);
+        EXPECT_EQ(r.report.frames_dropped, 0u) << "replay never drops";
+      } else {
+        const TrackSummary s = track_sequential(in, space, opt, writer);
+        EXPECT_EQ(s.frames, 24);
+      }
+      ASSERT_TRUE(writer.close());
+      results.push_back(rows_without_latency(out));
+      ASSERT_EQ(results.back().size(), 25u);  // header + one row per frame
+    }
+  }
+  for (size_t k = 1; k < results.size(); ++k) EXPECT_EQ(results[k], results[0]) << "run " << k;
+  // The blanked frames were reported as such and the rest tracked.
+  const auto rows = read_pose_csv(dir.file("est_1_s.csv"));
+  ASSERT_EQ(rows.size(), 24u);
+}
+
+}  // namespace
+}  // namespace handcap
