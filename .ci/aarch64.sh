@@ -14,9 +14,9 @@
 #   3. the Highway targets compiled in and the ones QEMU's CPU offers are
 #      printed, then `ctest --preset aarch64` runs every unit test through
 #      qemu-aarch64 (CMAKE_CROSSCOMPILING_EMULATOR; test discovery too);
-#   4. the SIMD-vs-scalar kernel tests run once more on a NEON-only CPU model
-#      (QEMU_CPU=cortex-a72), so the NEON path is checked even though QEMU's
-#      default CPU also offers SVE/SVE2.
+#   4. the SIMD-vs-scalar kernel tests run again on three more CPU models
+#      (QEMU_CPU): NEON only, SVE2 with 128-bit and SVE with 256-bit vectors,
+#      so every Highway target compiled in is the one dispatched once.
 # Nothing is cached between runs. Environment knobs (for developers):
 #   HANDCAP_ARM64_ROOT    chroot folder (default /var/tmp/handcap-arm64-root)
 #   HANDCAP_ARM64_REUSE=1 keep an existing chroot instead of making a new one
@@ -136,8 +136,9 @@ else
     umount_all_under_root
     rm -rf --one-file-system "$root"
   fi
+  # force-unsafe-io: no fsync per unpacked file (a throw-away chroot).
   mmdebstrap --variant=apt --architectures=amd64,arm64 --format=directory \
-    --aptopt='APT::Install-Recommends "false"' \
+    --aptopt='APT::Install-Recommends "false"' --dpkgopt=force-unsafe-io \
     --include="$(IFS=,; echo "${packages[*]}")" \
     bookworm "$root" \
     "deb $mirror bookworm main" \
@@ -145,11 +146,9 @@ else
     "deb $security_mirror bookworm-security main" </dev/null
 fi
 
-# mmdebstrap writes no /etc/hosts (on a real system the installer does); the
-# network tests resolve "localhost".
-if [[ ! -s $root/etc/hosts ]]; then
-  printf '127.0.0.1\tlocalhost\n::1\t\tlocalhost ip6-localhost ip6-loopback\n' >"$root/etc/hosts"
-fi
+# mmdebstrap writes no /etc/hosts and the network tests resolve "localhost":
+# the chroot resolves names as the build machine (and its native test run) does.
+cp /etc/hosts "$root/etc/hosts"
 
 step "chroot: mount /proc, /dev/shm, /tmp, repo at /src"
 umount_all_under_root  # a reused chroot may still carry a killed run's mounts
@@ -199,15 +198,26 @@ int main() {
 }
 EOF
 in_root aarch64-linux-gnu-g++ -std=c++20 -O2 /tmp/hwy_targets.cpp -o /tmp/hwy_targets -lhwy
-echo "   QEMU default CPU (max):"; in_root qemu-aarch64 /tmp/hwy_targets | sed 's/^/     /'
-echo "   QEMU_CPU=cortex-a72 (NEON only):"; in_root env QEMU_CPU=cortex-a72 qemu-aarch64 /tmp/hwy_targets | sed 's/^/     /'
+# QEMU's default CPU `max` has SVE2 with 512-bit vectors; Highway's SVE2_128
+# and SVE_256 targets need exactly 128- and 256-bit vectors.
+simd_cpus=(cortex-a72 max,sve-default-vector-length=16 max,sve-default-vector-length=32)
+for cpu in max "${simd_cpus[@]}"; do
+  echo "   QEMU_CPU=$cpu:"; in_root env QEMU_CPU="$cpu" qemu-aarch64 /tmp/hwy_targets | sed 's/^/     /'
+done
 
 # --- tests --------------------------------------------------------------------
-step "test: ctest --preset aarch64 under qemu-aarch64"
+step "test: ctest --preset aarch64 under qemu-aarch64 (CPU max)"
 # shellcheck disable=SC2086  # HANDCAP_CTEST_ARGS is a list of words by design
 in_root sh -c "cd /src && ctest --preset aarch64 ${HANDCAP_CTEST_ARGS:-}"
 
-step "test: SIMD kernel tests on a NEON-only CPU (QEMU_CPU=cortex-a72)"
-in_root sh -c "cd /src && QEMU_CPU=cortex-a72 ctest --preset aarch64 -R '^Kernels'"
+# The SIMD-vs-scalar tests again on CPUs whose best Highway target differs:
+# NEON only (Cortex-A72, a Raspberry Pi 4), SVE2 at 128 bits (SVE2_128, as
+# Neoverse N2 or Cortex-A710), SVE at 256 bits (SVE_256, as Neoverse V1).
+# KernelsEdges.* also loop over every target the CPU supports.
+simd_tests='^(KernelsEdges|KernelsEdgesExtractor|EdgeSearchKernel|LabelRaster)\.'
+for cpu in "${simd_cpus[@]}"; do
+  step "test: SIMD kernel tests, QEMU_CPU=$cpu"
+  in_root env QEMU_CPU="$cpu" sh -c "cd /src && ctest --preset aarch64 -R '$simd_tests'"
+done
 
 summary

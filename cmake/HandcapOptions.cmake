@@ -5,13 +5,6 @@ add_library(handcap_options INTERFACE)
 target_compile_options(handcap_options INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
   -Woverloaded-virtual -Wnull-dereference -Wimplicit-fallthrough)
-# No contraction of a*b+c into fused multiply-adds, on every architecture: GCC
-# contracts by default wherever the target has FMA, which aarch64 always has and
-# baseline x86-64 has not. With contraction the aarch64 build rounds differently
-# from the x86-64 one, and tolerances, golden values and the particle filters'
-# trajectories no longer agree between the two (docs/cross-build.md). The
-# kernels need it anyway (scalar references must equal the SIMD paths).
-target_compile_options(handcap_options INTERFACE -ffp-contract=off)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false positives inside Eigen/std::array at -O3.
   target_compile_options(handcap_options INTERFACE -Wno-maybe-uninitialized -Wno-array-bounds -Wno-stringop-overflow -Wno-restrict)

@@ -29,8 +29,14 @@ add_dependencies(handcap_tests handcap)
 # The test binary loads the video plug-in from the build folder
 # (tests/support/test_support.cpp points platform/video at it).
 target_compile_definitions(handcap_test_support PRIVATE HANDCAP_VIDEO_PLUGIN_PATH="$<TARGET_FILE:handcap_video>")
+# Under user-mode QEMU (cross builds) every test runs 3-15 times slower; the
+# heaviest (Calibration.RecoversSegmentLengthsOfRandomHands) takes minutes.
+set(_handcap_test_timeout 300)
+if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+  set(_handcap_test_timeout 1200)
+endif()
 gtest_discover_tests(handcap_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120
-  PROPERTIES TIMEOUT 300)
+  PROPERTIES TIMEOUT ${_handcap_test_timeout})
 
 if(HANDCAP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -43,7 +43,11 @@ std::vector<ExtraPoint> fingertips(const HandModel& m, const JointAngles& j, con
   for (int f = 0; f < kFingers; ++f) {
     ExtraPoint e;
     e.model = g.keypoints[4 * f + 4];
-    e.image = project(truth, e.model) + noise_px * Eigen::Vector2d(rng.normal(), rng.normal());
+    // One draw per statement: the evaluation order of function arguments is
+    // unspecified (GCC: right to left on x86-64, left to right on aarch64).
+    // y before x, the order the x86-64 build has always used.
+    const double ny = rng.normal(), nx = rng.normal();
+    e.image = project(truth, e.model) + noise_px * Eigen::Vector2d(nx, ny);
     out.push_back(e);
   }
   return out;

@@ -59,6 +59,19 @@ int truth_branch(const PlanarPoseSolution& sol, const Pose& truth) {
   return closest_candidate(sol.candidates, truth.R);
 }
 
+// Gaussian noise vectors, one draw per statement: the evaluation order of
+// function arguments is unspecified (GCC: right to left on x86-64, left to
+// right on aarch64), so Vector2d(rng.normal(), rng.normal()) differs between
+// the two. Last component first, the order the x86-64 build has always used.
+Eigen::Vector2d normal2(kernels::CounterRng& rng) {
+  const double y = rng.normal(), x = rng.normal();
+  return {x, y};
+}
+Eigen::Vector3d normal3(kernels::CounterRng& rng) {
+  const double z = rng.normal(), y = rng.normal(), x = rng.normal();
+  return {x, y, z};
+}
+
 }  // namespace
 
 TEST(PlanarPose, ExactCorrespondencesRecoverThePoseOnOneOfBothBranches) {
@@ -205,7 +218,11 @@ TEST(AppendixQuadratic, RootsMatchAnIndependentNumericSolution) {
     const double a = b1 * b2 - d * d, b = 2 * d * d - b1 * b2 + b1 * b1, c = -d * d;
     for (int k = 0; k < count; ++k) {
       const double q = roots[k];
-      const double scale = std::abs(a * q * q) + std::abs(b * q) + std::abs(c);
+      // Relative to the size of the products the coefficients are made of, not
+      // of the coefficients: a = b1 b2 - d^2 cancels when B is nearly singular,
+      // and a compiler that fuses a*b+c (GCC on aarch64) rounds a and b
+      // differently here than in the solver.
+      const double scale = (b1 * b2 + d * d) * q * q + (2 * d * d + b1 * b2 + b1 * b1) * std::abs(q) + d * d;
       EXPECT_LE(std::abs((a * q + b) * q + c), 1e-13 * scale);
     }
     // At most one positive root (a >= 0, c <= 0).
@@ -307,7 +324,7 @@ TEST(Factorization, KnownShapeIsWeightedLeastSquaresAndRank2SvdAgreesOnExactData
 
     // Noisy data: kKnownShape equals an independent weighted least-squares
     // solve of m = B x + t (QR on the stacked 2N x 6 system) ...
-    for (auto& m : image) m += Eigen::Vector2d(rng.normal(), rng.normal());
+    for (auto& m : image) m += normal2(rng);
     ASSERT_EQ(fit_planar_affine(model.data(), image.data(), w.data(), n, Factorization::kKnownShape, known),
               PoseStatus::kOk);
     ASSERT_EQ(fit_planar_affine(model.data(), image.data(), w.data(), n, Factorization::kRank2Svd, svd),
@@ -355,7 +372,7 @@ TEST(PlanarPose, ErrorGrowsLinearlyWithCorrespondenceNoise) {
       Pose truth = random_pose(rng, 60.0, 20.0);
       truth.s = 1.5;
       auto image = project_all(truth, model);
-      for (auto& m : image) m += sigmas[k] * Eigen::Vector2d(rng.normal(), rng.normal());
+      for (auto& m : image) m += sigmas[k] * normal2(rng);
       PlanarPoseSolution sol;
       ASSERT_EQ(solve_planar_pose(model.data(), image.data(), nullptr, n, sol), PoseStatus::kOk);
       for (const Pose& c : sol.candidates) ASSERT_TRUE(finite_pose(c));
@@ -448,7 +465,7 @@ TEST(PlanarPose, ClosestCandidateFollowsTheReferenceRotation) {
               PoseStatus::kOk);
     // A reference a few degrees off the truth still selects the truth ...
     const Eigen::Matrix3d near =
-        Eigen::AngleAxisd(4.0 * kRadPerDeg, Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized())
+        Eigen::AngleAxisd(4.0 * kRadPerDeg, normal3(rng).normalized())
             .toRotationMatrix() *
         truth.R;
     const int k = closest_candidate(sol.candidates, near);

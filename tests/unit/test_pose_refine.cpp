@@ -52,13 +52,18 @@ TEST(PoseRefine, ConvergesToTheTruthOnExactNonPlanarCorrespondences) {
   kernels::CounterRng rng(5);
   for (int trial = 0; trial < 30; ++trial) {
     Pose truth;
-    truth.R = rotation_from_angles_deg(360 * rng.uniform() - 180, 50 * rng.uniform() - 25, 50 * rng.uniform() - 25);
+    // One draw per statement: the evaluation order of function arguments is
+    // unspecified (GCC: right to left on x86-64, left to right on aarch64).
+    // Last argument first, the order the x86-64 build has always used.
+    const double tilt_y = 50 * rng.uniform() - 25, tilt_x = 50 * rng.uniform() - 25, psi = 360 * rng.uniform() - 180;
+    truth.R = rotation_from_angles_deg(psi, tilt_x, tilt_y);
     truth.s = 1.0 + rng.uniform();
     truth.tx = 320;
     truth.ty = 240;
     const Scene sc = make_scene(truth, posture("fist"));
     Pose start = truth;
-    start.R = Eigen::AngleAxisd(6.0 * kRadPerDeg, Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized())
+    const double az = rng.normal(), ay = rng.normal(), ax = rng.normal();  // as above: z first
+    start.R = Eigen::AngleAxisd(6.0 * kRadPerDeg, Eigen::Vector3d(ax, ay, az).normalized())
                   .toRotationMatrix() *
               truth.R;
     start.s *= 1.05;
