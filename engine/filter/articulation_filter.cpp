@@ -164,34 +164,33 @@ void ArticulationFilter::propose(uint64_t frame, int iteration) noexcept {
   const double sigma_s = std::max(1e-6, params_.sigma_s);
   const double alpha = std::clamp(params_.prior_fraction, 0.0, 1.0);
   const double log_alpha = std::log(std::max(alpha, 1e-300)), log_1ma = std::log(std::max(1.0 - alpha, 1e-300));
-  // log of the normalising constant of the manifold density (eq. in 4.1):
-  // 1 / (sigma |Sigma|^1/2), Sigma = walk^2 diag(variances).
+  // Density of x under the manifold proposal of one manifold m = (b_i, b_j)
+  // (eqs. 4-6): s ~ N(s_c, sigma_s^2), x ~ N(X~(s), W) with
+  // X~(s) = b_j + s e, e = b_i - b_j, W = walk^2 diag(PCA variances).
+  // Integrating s out gives exactly x ~ N(b_j + s_c e, W + sigma_s^2 e e^T),
+  // a density over x alone, so it mixes with the prior f(x) in g (eq. 7) in
+  // the same units (the joint density of (s, x) would not). With W diagonal,
+  // Sherman-Morrison: with a = e'W^-1 e, b = r'W^-1 e, c = r'W^-1 r,
+  // r = x - b_j - s_c e:  quad = c - sigma_s^2 b^2 / (1 + sigma_s^2 a),
+  // log det = log det W + log(1 + sigma_s^2 a).
   double log_walk_det = 0.0;
-  for (int d = 0; d < dim_; ++d) log_walk_det += std::log(params_.walk_scale * std_[d]);
-  const double log_man_norm = -std::log(sigma_s) - log_walk_det - 0.5 * (dim_ + 1) * kLog2Pi;
-
-  auto manifold_log_density = [&](const double* x, int m, double s_centre, double s_draw, bool use_drawn) {
+  for (int d = 0; d < dim_; ++d) log_walk_det += 2.0 * std::log(params_.walk_scale * std_[d]);
+  const double s2 = sigma_s * sigma_s;
+  auto manifold_log_density = [&](const double* x, int m, double s_centre) {
     const auto& pair = sp.manifolds()[static_cast<size_t>(m)];
     const auto& bi = sp.basis()[static_cast<size_t>(pair.first)].x;
     const auto& bj = sp.basis()[static_cast<size_t>(pair.second)].x;
-    double s = s_draw;
-    if (!use_drawn) {
-      // Projection parameter of x on the line through b_j (s=0) and b_i (s=1).
-      double num = 0.0, den = 0.0;
-      for (int d = 0; d < dim_; ++d) {
-        const double e = bi[d] - bj[d];
-        num += (x[d] - bj[d]) * e;
-        den += e * e;
-      }
-      s = den > 0 ? num / den : 0.0;
-    }
-    double q = 0.0;
+    double a = 0.0, b = 0.0, c = 0.0;
     for (int d = 0; d < dim_; ++d) {
-      const double r = (x[d] - (s * bi[d] + (1.0 - s) * bj[d])) / (params_.walk_scale * std_[d]);
-      q += r * r;
+      const double inv_w2 = 1.0 / (params_.walk_scale * params_.walk_scale * std_[d] * std_[d]);
+      const double e = bi[d] - bj[d];
+      const double r = x[d] - bj[d] - s_centre * e;
+      a += e * e * inv_w2;
+      b += r * e * inv_w2;
+      c += r * r * inv_w2;
     }
-    const double ds = (s - s_centre) / sigma_s;
-    return log_man_norm - 0.5 * (ds * ds + q);
+    const double k = 1.0 + s2 * a;
+    return -0.5 * (c - s2 * b * b / k + log_walk_det + std::log(k) + dim_ * kLog2Pi);
   };
 
   const std::vector<int>* from_k = basis_k >= 0 ? &sp.manifolds_from(basis_k) : nullptr;
@@ -244,16 +243,28 @@ void ArticulationFilter::propose(uint64_t frame, int iteration) noexcept {
       // Importance density g: the mixture actually sampled (manifold part as the
       // paper's g of eq. 7, prior part approximated by f), and the prior f.
       log_f_[i] = log_prior_f(x);
+      // At a basis state the manifold part is the uniform mixture over the
+      // manifolds that start there (each drawn with probability 1/M), so g
+      // holds their mean density, for every sample whichever part drew it.
       double log_man;
       if (centre.manifold < 0) {
         log_man = -std::numeric_limits<double>::infinity();
-      } else if (manifold_[i] >= 0) {
-        log_man = manifold_log_density(x, manifold_[i], from_k ? s_start(manifold_[i]) : centre.s, s_[i], true);
       } else if (from_k && !from_k->empty()) {
-        log_man = -std::numeric_limits<double>::infinity();
-        for (int m : *from_k) log_man = std::max(log_man, manifold_log_density(x, m, s_start(m), 0.0, false));
+        // Streaming log-sum-exp (running maximum, rescaled sum): no buffer.
+        double mx = -std::numeric_limits<double>::infinity(), sum = 0.0;
+        for (const int m : *from_k) {
+          const double l = manifold_log_density(x, m, s_start(m));
+          if (l > mx) {
+            sum = sum * std::exp(mx - l) + 1.0;
+            mx = l;
+          } else {
+            sum += std::exp(l - mx);
+          }
+        }
+        const double count = static_cast<double>(from_k->size());
+        log_man = mx + std::log(sum / count);
       } else {
-        log_man = manifold_log_density(x, centre.manifold, centre.s, 0.0, false);
+        log_man = manifold_log_density(x, centre.manifold, centre.s);
       }
       log_g_[i] = log_sum_exp(log_alpha + log_f_[i], log_1ma + log_man);
     } else if (method == ArticulationMethod::kCondensation) {

@@ -9,7 +9,15 @@ namespace handcap {
 
 namespace {
 constexpr int kPrimitives = kPatches + 1;  // palm + patches
+
+// Fixed-point coordinate of the edge-search kernel, rounded half away from
+// zero as std::lround does, without its library call (|v| is far below 2^31
+// here: image coordinates and unit normals times kFixedOne).
+inline int32_t to_fixed(double v) noexcept {
+  const double f = v * kernels::kFixedOne;
+  return static_cast<int32_t>(f >= 0.0 ? f + 0.5 : f - 0.5);
 }
+}  // namespace
 
 void HandLikelihood::configure(const HandModel& model, int width, int height, const LikelihoodParams& params,
                                int slots) {
@@ -136,9 +144,13 @@ void HandLikelihood::rasterize(const Pose& pose, Scratch& s) noexcept {
 template <class LabelAt>
 void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
                                         const Eigen::Vector2d& inward, uint8_t label, int count,
-                                        LabelAt&& label_at) noexcept {
+                                        double full_length_px, LabelAt&& label_at) noexcept {
   const Eigen::Vector2d ab = b - a;
   const double len = ab.norm();
+  // Foreshortening weight of this segment's points (LikelihoodParams::length_weighted_points).
+  const float weight = params_.length_weighted_points && full_length_px > 1e-9
+                           ? static_cast<float>(std::min(1.0, len / full_length_px))
+                           : 1.0f;
   auto& pts = s.points;
   const Eigen::Vector2d dir = len > 1e-9 ? Eigen::Vector2d(ab / len) : Eigen::Vector2d(1.0, 0.0);
   const Eigen::Vector2d normal(-dir.y(), dir.x());
@@ -159,11 +171,11 @@ void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, co
       visible = label_at(rx, ry) == label;
     }
     if (visible) {
-      pts.x[k] = static_cast<int32_t>(std::lround(q.x() * kernels::kFixedOne));
-      pts.y[k] = static_cast<int32_t>(std::lround(q.y() * kernels::kFixedOne));
-      pts.nx[k] = static_cast<int32_t>(std::lround(normal.x() * kernels::kFixedOne));
-      pts.ny[k] = static_cast<int32_t>(std::lround(normal.y() * kernels::kFixedOne));
-      pts.visible[k] = 1.0f;
+      pts.x[k] = to_fixed(q.x());
+      pts.y[k] = to_fixed(q.y());
+      pts.nx[k] = to_fixed(normal.x());
+      pts.ny[k] = to_fixed(normal.y());
+      pts.visible[k] = weight;
     } else {
       pts.x[k] = pts.y[k] = pts.nx[k] = pts.ny[k] = 0;
       pts.visible[k] = 0.0f;
@@ -173,17 +185,21 @@ void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, co
 }
 
 template <class LabelAt>
-void HandLikelihood::add_finger_points(Scratch& s, int f, LabelAt&& label_at) noexcept {
+void HandLikelihood::add_finger_points(Scratch& s, int f, double pose_scale, LabelAt&& label_at) noexcept {
   for (int k = 0; k < kPatchesPerFinger; ++k) {
     const int p = patch_index(f, k);
     const auto& q = s.quads[p];
+    const PatchGeometry& g = s.geometry.patches[p];
     const uint8_t label = patch_label(p);
-    add_segment_points(s, q[0], q[1], q[3] - q[0], label, params_.points_per_lateral, label_at);
-    add_segment_points(s, q[3], q[2], q[0] - q[3], label, params_.points_per_lateral, label_at);
+    // Unforeshortened image lengths: laterals along the patch, ends across it.
+    const double lateral_px = pose_scale * (g.end - g.start).norm();
+    const double end_px = pose_scale * g.width;
+    add_segment_points(s, q[0], q[1], q[3] - q[0], label, params_.points_per_lateral, lateral_px, label_at);
+    add_segment_points(s, q[3], q[2], q[0] - q[3], label, params_.points_per_lateral, lateral_px, label_at);
     if (k == kPatchesPerFinger - 1 && params_.points_per_tip > 0)
-      add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_tip, label_at);
+      add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_tip, end_px, label_at);
     else if (k < kPatchesPerFinger - 1 && params_.points_per_joint > 0)
-      add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_joint, label_at);
+      add_segment_points(s, q[1], q[2], q[0] - q[1], label, params_.points_per_joint, end_px, label_at);
   }
 }
 
@@ -237,6 +253,18 @@ void HandLikelihood::begin_finger(const Pose& pose, const JointAngles& joints, i
     }
   }
   s.raster.count(low_silhouette_.data(), s.rest_area, s.rest_overlap);
+}
+
+void HandLikelihood::finish_edge_terms(Scratch& s, LikelihoodTerms& t) const noexcept {
+  s.points.finish();
+  for (int i = 0; i < s.points.count; ++i) {
+    t.visible_points += s.points.visible[i] != 0.f;
+    t.visible_weight += s.points.visible[i];
+  }
+  // sum_k w_k log p^e_k (kernel) minus the per-point cost, weighted alike.
+  t.edge = kernels::edge_log_likelihood(edge_map_.view(), s.points, taps_.data(), params_.edge.half_length,
+                                        params_.edge.clutter_gain, nullptr);
+  t.edge -= params_.point_cost * t.visible_weight;
 }
 
 LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAngles& joints, int slot) noexcept {
@@ -313,12 +341,8 @@ LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAng
                : rest;
   };
   s.points.count = 0;
-  add_finger_points(s, f, label_at);
-  s.points.finish();
-  for (int i = 0; i < s.points.count; ++i) t.visible_points += s.points.visible[i] != 0.f;
-  t.edge = kernels::edge_log_likelihood(edge_map_.view(), s.points, taps_.data(), params_.edge.half_length,
-                                        params_.edge.clutter_gain, nullptr);
-  t.edge -= params_.point_cost * t.visible_points;
+  add_finger_points(s, f, pose.s, label_at);
+  finish_edge_terms(s, t);
   t.total = t.edge + t.area + t.overlap;
   return t;
 }
@@ -342,12 +366,8 @@ LikelihoodTerms HandLikelihood::evaluate(const Pose& pose, const JointAngles& jo
   s.points.count = 0;
   const auto label_at = [&s](int rx, int ry) { return s.raster.at_clamped(rx, ry); };
   for (int f = 0; f < kFingers; ++f)
-    if (finger_mask & (1u << f)) add_finger_points(s, f, label_at);
-  s.points.finish();
-  for (int i = 0; i < s.points.count; ++i) t.visible_points += s.points.visible[i] != 0.f;
-  t.edge = kernels::edge_log_likelihood(edge_map_.view(), s.points, taps_.data(), params_.edge.half_length,
-                                        params_.edge.clutter_gain, nullptr);
-  t.edge -= params_.point_cost * t.visible_points;
+    if (finger_mask & (1u << f)) add_finger_points(s, f, pose.s, label_at);
+  finish_edge_terms(s, t);
   t.total = t.edge + t.area + t.overlap;
   return t;
 }

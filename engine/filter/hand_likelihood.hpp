@@ -35,17 +35,31 @@ struct LikelihoodParams {
   int points_per_lateral = 4;     // K = 15 patches * 2 laterals * this (+ tips)
   int points_per_tip = 2;         // 0 disables the fingertip end-edge points
   int points_per_joint = 2;       // points on each patch's far end at a joint (PIP, DIP lines); 0: off
-  int raster_scale = 2;           // occlusion map / silhouette at 1/scale of the image
+  // Occlusion map / silhouette at 1/scale of the image. 4 (with
+  // overlap_weight 1.6) tracks about as accurately on the synthetic sequences
+  // for a quarter of the raster work, but its silhouette quantisation lets
+  // 4-15 degree finger errors score higher than the truth (docs/tuning.md).
+  int raster_scale = 2;
   double sigma_area_frac = 0.15;  // sigma_a as a fraction of the image silhouette area
-  double overlap_weight = 0.4;    // nats per mismatched low-resolution pixel (0: paper only)
+  double overlap_weight = 0.4;    // nats per mismatched low-resolution pixel (0: paper only): 0.1 per image pixel
   double temperature = 1.0;       // log-likelihoods are divided by this for weighting
   // Cost in nats of each visible sample point: -log q, q the probability that
   // the edge of a visible point goes undetected. The paper's factor
   // 1 + C sum(...) is the likelihood ratio divided by q; with hidden points
   // skipped, dropping the q makes hiding a finger's points a free way to
   // avoid unmatched ones, and a hypothesis that folds a finger out of sight
-  // is then not penalised for the edges it fails to explain (q = 0.55 here).
-  double point_cost = 0.6;
+  // is then not penalised for the edges it fails to explain (q = 0.37 here;
+  // with length-weighted points a point costs w times this).
+  double point_cost = 1.0;
+  // Beyond the paper: each sample point of a segment weighs the segment's
+  // foreshortening, w = (projected length) / (s * 3-D length), so the edge
+  // term measures edge evidence per image length of visible contour instead
+  // of per point. With a fixed count per patch (the paper's K), a finger
+  // flexed towards the camera packs three foreshortened patches' points onto
+  // the same image strip that a hooked finger covers with one patch, and the
+  // point count alone then wins: the hook-versus-MCP confusion measured on
+  // the synthetic sequences. false: every visible point weighs 1 (the paper).
+  bool length_weighted_points = true;
 };
 
 struct LikelihoodTerms {
@@ -54,6 +68,7 @@ struct LikelihoodTerms {
   double overlap = 0.0;  // silhouette overlap term (extension)
   double total = 0.0;
   int visible_points = 0;
+  double visible_weight = 0.0;  // sum of the visible points' weights (= visible_points when unweighted)
   int model_area = 0;    // low-resolution pixels
   int overlap_area = 0;  // model pixels inside the image silhouette
 };
@@ -117,11 +132,14 @@ class HandLikelihood {
   // Primitive a (key ka) is painted after (over) primitive b in rasterize().
   static bool painted_over(double ka, int a, double kb, int b) noexcept { return ka < kb || (ka == kb && a > b); }
   template <class LabelAt>
-  void add_finger_points(Scratch& s, int finger, LabelAt&& label_at) noexcept;
+  void add_finger_points(Scratch& s, int finger, double pose_scale, LabelAt&& label_at) noexcept;
   void rasterize(const Pose& pose, Scratch& s) noexcept;
+  // Runs the edge-search kernel over s.points and fills t's edge terms.
+  void finish_edge_terms(Scratch& s, LikelihoodTerms& t) const noexcept;
   template <class LabelAt>
   void add_segment_points(Scratch& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-                          const Eigen::Vector2d& inward, uint8_t label, int count, LabelAt&& label_at) noexcept;
+                          const Eigen::Vector2d& inward, uint8_t label, int count, double full_length_px,
+                          LabelAt&& label_at) noexcept;
 
   HandModel model_;
   LikelihoodParams params_;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
@@ -74,6 +75,26 @@ double log_normal_diag(const space::ConfigVector& x, const space::ConfigVector& 
   return -0.5 * q - ld - 0.5 * static_cast<double>(x.size()) * kLog2Pi;
 }
 
+// log of N(x; mean, cov) for a full covariance (Cholesky), independent of
+// the filter's closed form.
+double log_normal_full(const space::ConfigVector& x, const space::ConfigVector& mean, const Eigen::MatrixXd& cov) {
+  const Eigen::LLT<Eigen::MatrixXd> llt(cov);
+  const Eigen::VectorXd z = llt.matrixL().solve(Eigen::VectorXd(x - mean));
+  const double log_det = 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
+  return -0.5 * (z.squaredNorm() + log_det + static_cast<double>(x.size()) * kLog2Pi);
+}
+
+// Density of the manifold proposal of eqs. 4-6 with s integrated out:
+// x = b_j + s (b_i - b_j) + walk noise, s ~ N(s_c, sigma_s^2), so x is
+// Gaussian with mean b_j + s_c e and covariance W + sigma_s^2 e e^T.
+double log_manifold_density(const space::ConfigVector& x, const space::ConfigVector& bi, const space::ConfigVector& bj,
+                            double s_centre, double sigma_s, const space::ConfigVector& walk_sd) {
+  const Eigen::VectorXd e = bi - bj;
+  Eigen::MatrixXd cov = Eigen::MatrixXd(walk_sd.array().square().matrix().asDiagonal());
+  cov += sigma_s * sigma_s * e * e.transpose();
+  return log_normal_full(x, bj + s_centre * e, cov);
+}
+
 space::ConfigVector pca_sd(const space::ConfigurationSpace& sp, double scale) {
   space::ConfigVector sd(sp.dim());
   for (int d = 0; d < sp.dim(); ++d) sd[d] = scale * std::sqrt(sp.variances()[d]);
@@ -106,7 +127,8 @@ TEST(ArticulationFilter, ImportanceWeightsFollowEq7) {
   // Weights against the exposed logs for every method, and, for the
   // manifold method on its first step after reset, f and g recomputed from
   // the paper's densities: f = N(x0, (dynamics sd)^2) (the start's prior),
-  // g = alpha f + (1 - alpha) N(s; s_t, sigma) N(x; X~(s), Sigma) (eqs. 4-6).
+  // g = alpha f + (1 - alpha) p_m(x), p_m the density of x under eqs. 4-6
+  // (s ~ N(s_t, sigma), x ~ N(X~(s), Sigma), s integrated out).
   Scene sc;
   sc.show(test::named_posture("grasp"), 3);
   tbb::task_arena arena(2);
@@ -150,22 +172,53 @@ TEST(ArticulationFilter, ImportanceWeightsFollowEq7) {
       const space::ConfigVector x = f.particle(i);
       const double lf = log_normal_diag(x, x0, f_sd);
       EXPECT_NEAR(f.log_f()[i], lf, 1e-9 * std::fabs(lf)) << i;
-      // Manifold component: the drawn s for manifold samples, the projection otherwise.
-      double s = f.particle_s(i);
-      if (s != 0.0) {
-        ++manifold_samples;
-      } else {
-        const space::ConfigVector e = bi - bj;
-        s = (x - bj).dot(e) / e.squaredNorm();
-      }
-      const double ds = (s - centre.s) / fp.sigma_s;
-      const double lm = -0.5 * ds * ds - std::log(fp.sigma_s) - 0.5 * kLog2Pi +
-                        log_normal_diag(x, s * bi + (1.0 - s) * bj, walk_sd);
+      // Manifold component: the proposal's density of x (s integrated out),
+      // whichever part of the mixture drew the sample.
+      if (f.particle_s(i) != 0.0) ++manifold_samples;
+      const double lm = log_manifold_density(x, bi, bj, centre.s, fp.sigma_s, walk_sd);
       const double a = fp.prior_fraction;
       const double lg = std::log(a * std::exp(lf) + (1.0 - a) * std::exp(lm));
       EXPECT_NEAR(f.log_g()[i], lg, 1e-8 * std::fabs(lg)) << i;
     }
     EXPECT_GT(manifold_samples, 200);
+  }
+}
+
+TEST(ArticulationFilter, ImportanceDensityAtABasisStateIsTheMeanOverItsManifolds) {
+  // At a basis state b_k every sample picks one of the M manifolds from b_k
+  // uniformly (section 4.1), so g = alpha f + (1 - alpha) (1/M) sum_m p_m(x),
+  // for manifold and prior samples alike.
+  Scene sc;
+  sc.show(test::named_posture("open"), 5);
+  tbb::task_arena arena(2);
+  const space::ConfigurationSpace& sp = sc.space;
+  FilterParams fp;
+  fp.particles = 300;
+  ArticulationFilter f;
+  f.configure(sp, sc.model, fp, &sc.like, &arena);
+  const int basis = 3;
+  f.reset(clamp_to_limits(sc.model, sp.to_joints(sp.basis()[basis].x)));
+  const space::ConfigVector x0 = f.estimate().x;
+  const space::ManifoldPoint centre = sp.nearest_manifold(x0);
+  const int k = centre.s >= 0.5 ? centre.i : centre.j;
+  ASSERT_TRUE(centre.s >= 1.0 - fp.basis_radius || centre.s <= fp.basis_radius);
+  const std::vector<int>& from = sp.manifolds_from(k);
+  ASSERT_GT(from.size(), 1u);
+  ASSERT_EQ(f.step(sc.pose, 2, 0), FilterStatus::kOk);
+  const space::ConfigVector f_sd = pca_sd(sp, fp.dynamics_scale), walk_sd = pca_sd(sp, fp.walk_scale);
+  for (int i = 0; i < f.particles(); ++i) {
+    const space::ConfigVector x = f.particle(i);
+    double mean_density = 0.0;
+    for (const int m : from) {
+      const auto& pair = sp.manifolds()[static_cast<size_t>(m)];
+      const double s_k = pair.first == k ? 1.0 : 0.0;
+      mean_density += std::exp(log_manifold_density(x, sp.basis()[pair.first].x, sp.basis()[pair.second].x, s_k,
+                                                    fp.sigma_s, walk_sd));
+    }
+    mean_density /= static_cast<double>(from.size());
+    const double a = fp.prior_fraction;
+    const double lg = std::log(a * std::exp(log_normal_diag(x, x0, f_sd)) + (1.0 - a) * mean_density);
+    EXPECT_NEAR(f.log_g()[i], lg, 1e-8 * std::fabs(lg)) << i;
   }
 }
 

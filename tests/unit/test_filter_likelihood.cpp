@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <set>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -115,37 +116,48 @@ TEST(HandLikelihood, PeaksAtTheTruePose) {
     sc.show(pose, truth, 11);
     const double best = sc.total(pose, truth);
     double margin = 1e300;
+    std::string worst;  // the perturbation with the smallest drop, for the failure message
+    auto drop_to = [&](const Pose& p, const JointAngles& j, const std::string& what) {
+      const double drop = best - sc.total(p, j);
+      if (drop < margin) {
+        margin = drop;
+        worst = what;
+      }
+      ++compared;
+    };
     // Global pose perturbations.
     for (const double d : {-6.0, -3.0, 3.0, 6.0}) {
+      const std::string by = " by " + std::to_string(d);
       Pose p = pose;
       p.tx += d;
-      margin = std::min(margin, best - sc.total(p, truth));
+      drop_to(p, truth, "tx" + by);
       p = pose;
       p.ty += d;
-      margin = std::min(margin, best - sc.total(p, truth));
+      drop_to(p, truth, "ty" + by);
       p = pose;
       p.R = rotation_from_angles_deg(8.0 + d, 8.0, -6.0);
-      margin = std::min(margin, best - sc.total(p, truth));
+      drop_to(p, truth, "psi" + by);
       p = pose;
       p.s *= 1.0 + 0.01 * d;
-      margin = std::min(margin, best - sc.total(p, truth));
-      compared += 4;
+      drop_to(p, truth, "scale % " + by);
     }
     // Joint perturbations: each finger's MCP and PIP flexion, and abduction.
+    // Not the abduction of a finger curled at the MCP (flexion 60 degrees or
+    // more): it then turns the finger about nearly its own axis, which the
+    // image hardly shows; with length-weighted sample points its points weigh
+    // little, and the refinement holds such an abduction by its prior
+    // (JointRefineParams::abduction_sigma_*), not by the likelihood.
     for (int f = 0; f < kFingers; ++f)
       for (const int slot : {kFlex1, kAbd, kFlex2})
         for (const double d : {-15.0, -8.0, 8.0, 15.0}) {
+          if (slot == kAbd && f != kThumb && truth[joint_index(f, kFlex1)] >= 60.0) continue;
           JointAngles j = truth;
           j[joint_index(f, slot)] += d;
           j = clamp_to_limits(sc.model, j);
           if (j == truth) continue;
-          const double drop = best - sc.total(pose, j);
-          margin = std::min(margin, drop);
-          ++compared;
+          drop_to(pose, j, "joint " + std::to_string(joint_index(f, slot)) + " by " + std::to_string(d));
         }
-    // Measured smallest drops (nats): open 0.76, grasp 9.8, point 0.87, hook 7.6,
-    // victory 0.61 (the small ones: a PIP at its limit, clamped back).
-    EXPECT_GT(margin, 0.0) << name;
+    EXPECT_GT(margin, 0.0) << name << ": " << worst;
   }
   EXPECT_GT(compared, 250);
 }
@@ -351,6 +363,6 @@ TEST(HandLikelihood, SlotsAgreeAndFramesDoNotLeak) {
   sc.like.prepare_frame(empty);
   EXPECT_EQ(sc.like.image_area(), 0);
   const LikelihoodTerms e = sc.like.evaluate(pa, ja, 0);
-  EXPECT_NEAR(e.edge, -sc.like.params().point_cost * e.visible_points, 1e-6);
+  EXPECT_NEAR(e.edge, -sc.like.params().point_cost * e.visible_weight, 1e-6);
   EXPECT_LT(e.total, a0.total);
 }
