@@ -46,6 +46,10 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
       const double a = cand[joint_index(finger, kAbd)];
       prior -= a * a / (2.0 * sigma * sigma);
     }
+    if (finger != kThumb && params_.hyperextension_sigma_deg > 0) {
+      const double h = std::min(0.0, cand[joint_index(finger, kFlex1)]) / params_.hyperextension_sigma_deg;
+      prior -= 0.5 * h * h;
+    }
     if (inv2c2 > 0 && finger != kThumb) {
       const double d = cand[joint_index(finger, kFlex3)] - params_.dip_pip_ratio * cand[joint_index(finger, kFlex2)];
       prior -= d * d * inv2c2;

@@ -43,6 +43,13 @@ struct JointRefineParams {
   double abduction_sigma_min_deg = 2.5;
   double abduction_sigma_range_deg = 30.0;
   double smooth_sigma_deg = 0.0;  // 0: off (measured: it slows real posture changes)
+  // MCP hyperextension prior (not the thumb): -flex1^2 / (2 sigma^2) for
+  // flex1 < 0. A frontal finger flexed by +a or -a at the MCP projects to the
+  // same length under scaled orthography, so near full extension the image
+  // cannot tell the sign; the real glove recordings the configuration space
+  // is learned from (engine/data/PROVENANCE.md) hold 1.6-3.8 % of MCP
+  // samples below 0 degrees, per finger (West & Hogan data). 0: off.
+  double hyperextension_sigma_deg = 4.0;
 };
 
 class JointRefiner {

@@ -75,6 +75,8 @@ const std::vector<Entry>& entries() {
             &JointRefineParams::abduction_sigma_min_deg),
       field("abd_sigma_range", "abduction prior sigma added for an extended finger, deg (0: off)", 0, 1000,
             &TrackerParams::refine, &JointRefineParams::abduction_sigma_range_deg),
+      field("hyperextension_sigma", "MCP hyperextension prior of the refinement, deg (0: off)", 0, 1000,
+            &TrackerParams::refine, &JointRefineParams::hyperextension_sigma_deg),
       field("smooth_sigma", "temporal prior of the refinement, deg per frame (0: off)", 0, 1000, &TrackerParams::refine,
             &JointRefineParams::smooth_sigma_deg),
       field("temperature", "likelihood tempering for the weights", 1e-3, 1e6, &TrackerParams::likelihood,
