@@ -4,14 +4,19 @@
 // (1e-6 mm) and the projected keypoints through the root transform (1e-6 px).
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <Eigen/Geometry>
 
 #include "engine/io/bvh.hpp"
+#include "engine/io/hand_json.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/model/kinematics.hpp"
 #include "engine/model/pose.hpp"
@@ -44,74 +49,145 @@ struct Bvh {
   }
 };
 
+// Strict, line by line: every line of the file must be one of the grammar's
+// (HIERARCHY; ROOT/JOINT NAME; End Site; { and }; OFFSET with three numbers;
+// CHANNELS N with exactly N known channel names, 6 on the root and 3 on the
+// other joints, none in an End Site; MOTION; Frames: N; Frame Time: T), then
+// exactly N motion lines of exactly channel_count numbers each. Anything else
+// fails the test with the line number.
+std::vector<std::string> split_words(const std::string& line) {
+  std::istringstream ls(line);
+  std::vector<std::string> words;
+  std::string w;
+  while (ls >> w) words.push_back(w);
+  return words;
+}
+
+bool strict_number(const std::string& word, double& value) {
+  if (word.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  value = std::strtod(word.c_str(), &end);
+  return errno == 0 && end == word.c_str() + word.size() && std::isfinite(value);
+}
+
 Bvh parse_bvh(const std::string& text) {
-  std::istringstream in(text);
   Bvh b;
-  std::string tok;
-  in >> tok;
-  EXPECT_EQ(tok, "HIERARCHY");
-  std::vector<int> stack;
-  int pending = -1;  // joint whose '{' comes next
-  while (in >> tok) {
-    if (tok == "ROOT" || tok == "JOINT" || tok == "End") {
-      Joint j;
-      if (tok == "End") {
-        in >> tok;
-        EXPECT_EQ(tok, "Site");
-        j.name = b.joints[stack.back()].name + "/end";
-      } else {
-        in >> j.name;
-      }
-      j.parent = stack.empty() ? -1 : stack.back();
-      b.joints.push_back(j);
-      pending = static_cast<int>(b.joints.size()) - 1;
-    } else if (tok == "{") {
-      EXPECT_GE(pending, 0);
-      stack.push_back(pending);
-      pending = -1;
-    } else if (tok == "}") {
-      EXPECT_FALSE(stack.empty());
-      stack.pop_back();
-    } else if (tok == "OFFSET") {
-      Joint& j = b.joints[stack.back()];
-      in >> j.offset.x() >> j.offset.y() >> j.offset.z();
-    } else if (tok == "CHANNELS") {
-      Joint& j = b.joints[stack.back()];
-      int n = 0;
-      in >> n;
-      j.first_channel = b.channel_count;
-      for (int i = 0; i < n; ++i) {
-        in >> tok;
-        j.channels.push_back(tok);
-      }
-      b.channel_count += n;
-    } else if (tok == "MOTION") {
-      EXPECT_TRUE(stack.empty()) << "unbalanced braces";
-      break;
-    } else {
-      ADD_FAILURE() << "unexpected token " << tok;
-      break;
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      lines.push_back(line);
     }
   }
-  in >> tok;
-  EXPECT_EQ(tok, "Frames:");
-  in >> b.frames;
-  in >> tok;
-  EXPECT_EQ(tok, "Frame");
-  in >> tok;
-  EXPECT_EQ(tok, "Time:");
-  in >> b.frame_time;
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    std::istringstream ls(line);
-    std::vector<double> values;
-    double v = 0;
-    while (ls >> v) values.push_back(v);
-    EXPECT_EQ(static_cast<int>(values.size()), b.channel_count) << "channels on motion line " << b.motion.size();
+  size_t n = 0;
+  const auto fail = [&](const std::string& why) {
+    ADD_FAILURE() << "BVH line " << n + 1 << ": " << why << " (\"" << (n < lines.size() ? lines[n] : "<end>") << "\")";
+  };
+  const auto next_words = [&]() { return n < lines.size() ? split_words(lines[n]) : std::vector<std::string>{}; };
+  if (next_words() != std::vector<std::string>{"HIERARCHY"}) {
+    fail("expected HIERARCHY");
+    return b;
+  }
+  ++n;
+  static const std::set<std::string> kChannelNames = {"Xposition", "Yposition", "Zposition",
+                                                      "Xrotation", "Yrotation", "Zrotation"};
+  // A joint: header line already checked by the caller, then { OFFSET [CHANNELS] children }.
+  std::function<bool(int)> joint_body = [&](int index) -> bool {
+    const bool end_site = b.joints[static_cast<size_t>(index)].name.ends_with("/end");
+    if (next_words() != std::vector<std::string>{"{"}) return fail("expected {"), false;
+    ++n;
+    auto w = next_words();
+    if (w.size() != 4 || w[0] != "OFFSET") return fail("expected OFFSET x y z"), false;
+    for (int k = 0; k < 3; ++k)
+      if (!strict_number(w[static_cast<size_t>(k) + 1], b.joints[static_cast<size_t>(index)].offset[k]))
+        return fail("OFFSET: not a number"), false;
+    ++n;
+    if (!end_site) {
+      w = next_words();
+      const size_t want = b.joints[static_cast<size_t>(index)].parent < 0 ? 6u : 3u;
+      if (w.size() < 2 || w[0] != "CHANNELS" || w[1] != std::to_string(want) || w.size() != want + 2)
+        return fail("expected CHANNELS " + std::to_string(want) + " and as many names"), false;
+      Joint& j = b.joints[static_cast<size_t>(index)];
+      j.first_channel = b.channel_count;
+      for (size_t k = 2; k < w.size(); ++k) {
+        if (!kChannelNames.count(w[k])) return fail("unknown channel " + w[k]), false;
+        j.channels.push_back(w[k]);
+      }
+      b.channel_count += static_cast<int>(want);
+      ++n;
+    }
+    bool children = false;
+    for (;;) {
+      w = next_words();
+      if (w == std::vector<std::string>{"}"}) {
+        ++n;
+        if (!end_site && !children) return fail("a joint without child nor End Site"), false;
+        return true;
+      }
+      if (end_site) return fail("an End Site holds only its OFFSET"), false;
+      Joint child;
+      child.parent = index;
+      if (w.size() == 2 && w[0] == "JOINT") {
+        child.name = w[1];
+      } else if (w == std::vector<std::string>{"End", "Site"}) {
+        child.name = b.joints[static_cast<size_t>(index)].name + "/end";
+      } else {
+        return fail("expected JOINT NAME, End Site or }"), false;
+      }
+      b.joints.push_back(child);
+      ++n;
+      children = true;
+      if (!joint_body(static_cast<int>(b.joints.size()) - 1)) return false;
+    }
+  };
+  auto w = next_words();
+  if (w.size() != 2 || w[0] != "ROOT") {
+    fail("expected ROOT NAME");
+    return b;
+  }
+  b.joints.push_back(Joint{w[1], -1, Eigen::Vector3d::Zero(), {}, 0});
+  ++n;
+  if (!joint_body(0)) return b;
+  if (next_words() != std::vector<std::string>{"MOTION"}) {
+    fail("expected MOTION (one ROOT only)");
+    return b;
+  }
+  ++n;
+  w = next_words();
+  double value = 0;
+  if (w.size() != 2 || w[0] != "Frames:" || !strict_number(w[1], value) || value < 1 || value != std::floor(value)) {
+    fail("expected Frames: N");
+    return b;
+  }
+  b.frames = static_cast<int>(value);
+  ++n;
+  w = next_words();
+  if (w.size() != 3 || w[0] != "Frame" || w[1] != "Time:" || !strict_number(w[2], b.frame_time) ||
+      !(b.frame_time > 0)) {
+    fail("expected Frame Time: T");
+    return b;
+  }
+  ++n;
+  for (int f = 0; f < b.frames; ++f, ++n) {
+    w = next_words();
+    if (static_cast<int>(w.size()) != b.channel_count) {
+      fail("motion line " + std::to_string(f) + ": " + std::to_string(w.size()) + " values, the hierarchy has " +
+           std::to_string(b.channel_count) + " channels");
+      return b;
+    }
+    std::vector<double> values(w.size());
+    for (size_t k = 0; k < w.size(); ++k)
+      if (!strict_number(w[k], values[k])) {
+        fail("motion line " + std::to_string(f) + ": not a number: " + w[k]);
+        return b;
+      }
     b.motion.push_back(std::move(values));
   }
+  // Only the final newline may follow the last frame.
+  if (n < lines.size()) fail("text after the last of the " + std::to_string(b.frames) + " frames");
   return b;
 }
 
@@ -303,6 +379,38 @@ TEST(Bvh, ExportCommandWritesTheFileAndReportsErrors) {
   const Bvh b = parse_bvh(test::read_file(tmp.file("m.bvh")));
   EXPECT_EQ(b.frames, 4);
   EXPECT_EQ(b.motion.size(), 4u);
+
+  // With a hand.json, as the user runs it: the exported joints turn as the
+  // CSV says (the middle finger's abduction is its MCP's Z channel, negated,
+  // and its flexions the X channels; formats.md kinematics, docs/sources.md).
+  write_hand_json(tmp.file("hand.json"), model);
+  ASSERT_EQ(test::run_handcap("export-bvh '" + tmp.file("est.csv") + "' --hand '" + tmp.file("hand.json") +
+                                  "' --out '" + tmp.file("h.bvh") + "'",
+                              nullptr, &err),
+            0)
+      << err;
+  const auto csv = read_pose_csv(tmp.file("est.csv"));
+  const Bvh h = parse_bvh(test::read_file(tmp.file("h.bvh")));
+  ASSERT_EQ(h.motion.size(), csv.size());
+  for (size_t r = 0; r < csv.size(); ++r) {
+    const auto channel = [&](const char* joint, int c) {
+      return h.motion[r][static_cast<size_t>(h.joints[static_cast<size_t>(h.index(joint))].first_channel + c)];
+    };
+    EXPECT_NEAR(channel("middle_mcp", 0), -csv[r].joints[joint_index(kMiddle, kAbd)], 1e-4) << "row " << r;
+    EXPECT_NEAR(channel("middle_mcp", 1), csv[r].joints[joint_index(kMiddle, kFlex1)], 1e-4) << "row " << r;
+    EXPECT_NEAR(channel("middle_pip", 1), csv[r].joints[joint_index(kMiddle, kFlex2)], 1e-4) << "row " << r;
+    EXPECT_NEAR(channel("middle_dip", 1), csv[r].joints[joint_index(kMiddle, kFlex3)], 1e-4) << "row " << r;
+  }
+  // And every joint of every row lands where forward kinematics of the CSV's
+  // angles puts it (hand frame), through the file's own offsets and channels.
+  const auto joints_of = keypoint_joints();
+  for (size_t r = 0; r < csv.size(); ++r) {
+    const HandGeometry g = forward_kinematics(model, csv[r].joints);
+    const auto pos = joint_positions(h, h.motion[r], /*with_root=*/false);
+    for (const auto& [name, k] : joints_of)
+      EXPECT_LT((pos[static_cast<size_t>(h.index(name))] - g.keypoints[static_cast<size_t>(k)]).norm(), 1e-3)
+          << "row " << r << " " << name;
+  }
   EXPECT_EQ(test::run_handcap("export-bvh '" + tmp.file("none.csv") + "' --out '" + tmp.file("x.bvh") + "'", nullptr,
                               &err),
             3);
