@@ -26,11 +26,20 @@ TrackInput open_track_input(const std::string& input, const std::string& hand_pa
   if (is_sequence_folder(input)) {
     SequenceSpec spec = read_sequence_json(input);
     if (!spec.frames_pattern.empty()) {
-      std::vector<std::string> paths;
-      paths.reserve(static_cast<size_t>(spec.count));
-      for (int i = 0; i < spec.count; ++i) paths.push_back(spec.frame_path(i));
-      in.source = std::make_unique<platform::ImageListSource>(std::move(paths), spec.fps, options,
-                                                              spec.path_of(spec.frames_pattern));
+      // Paths are made frame by frame (count may be up to kMaxSequenceFrames).
+      // path_of() appends the pattern verbatim to the folder (or takes it
+      // alone when absolute): what precedes it is a literal prefix, which may
+      // hold a '%' the pattern must not see.
+      const std::string full = spec.path_of(spec.frames_pattern);
+      platform::FramePattern frames;
+      frames.pattern = spec.frames_pattern;
+      frames.count = spec.count;
+      if (full.size() >= frames.pattern.size() &&
+          full.compare(full.size() - frames.pattern.size(), frames.pattern.size(), frames.pattern) == 0)
+        frames.prefix = full.substr(0, full.size() - frames.pattern.size());
+      else
+        throw InputError(full + ": cannot split the frame pattern from its folder");
+      in.source = platform::ImageListSource::numbered(std::move(frames), spec.fps, options, full);
     } else {
       in.source = platform::open_source("file:" + spec.path_of(spec.video), options);
     }

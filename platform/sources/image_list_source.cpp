@@ -48,8 +48,8 @@ const char* frame_pattern_error(const std::string& pattern) noexcept {
   return conversions == 1 ? nullptr : "must contain exactly one integer conversion such as %06d";
 }
 
-std::string format_frame_index(const std::string& pattern, long long index) {
-  std::string out;
+void append_frame_index(std::string& out, const std::string& pattern, long long index) {
+  auto it = std::back_inserter(out);
   for (size_t i = 0; i < pattern.size(); ++i) {
     if (pattern[i] != '%') {
       out.push_back(pattern[i]);
@@ -64,8 +64,16 @@ std::string format_frame_index(const std::string& pattern, long long index) {
     if (zero) ++i;
     int width = 0;
     while (pattern[i] >= '0' && pattern[i] <= '9') width = width * 10 + (pattern[i++] - '0');
-    out += zero ? fmt::format("{:0{}d}", index, width) : fmt::format("{:{}d}", index, width);
+    if (zero)
+      fmt::format_to(it, "{:0{}d}", index, width);
+    else
+      fmt::format_to(it, "{:{}d}", index, width);
   }
+}
+
+std::string format_frame_index(const std::string& pattern, long long index) {
+  std::string out;
+  append_frame_index(out, pattern, index);
   return out;
 }
 
@@ -114,16 +122,49 @@ ImageListSource::ImageListSource(std::vector<std::string> paths, double fps, Sou
   if (description_.empty()) description_ = paths_.empty() ? std::string("image list") : paths_.front();
 }
 
+ImageListSource::ImageListSource(double fps, SourceOptions options, std::string description)
+    : fps_(fps), options_(std::move(options)), description_(std::move(description)) {}
+
+std::unique_ptr<ImageListSource> ImageListSource::numbered(FramePattern frames, double fps, SourceOptions options,
+                                                           std::string description) {
+  if (description.empty()) description = frames.prefix + frames.pattern;
+  std::unique_ptr<ImageListSource> source(new ImageListSource(fps, std::move(options), std::move(description)));
+  source->pattern_ = std::move(frames);
+  return source;
+}
+
+long long ImageListSource::frame_count() const noexcept {
+  return pattern_ ? pattern_->count : static_cast<long long>(paths_.size());
+}
+
+const char* ImageListSource::path_at(long long i) noexcept {
+  if (!pattern_) return paths_[static_cast<size_t>(i)].c_str();
+  path_.assign(pattern_->prefix);
+  append_frame_index(path_, pattern_->pattern, i);
+  return path_.c_str();
+}
+
 SourceInfo ImageListSource::configure() {
-  if (paths_.empty()) throw InputError(description_ + ": no frames");
+  if (pattern_) {
+    if (const char* why = frame_pattern_error(pattern_->pattern)) throw InputError(description_ + ": " + why);
+    if (pattern_->count > kMaxListedFrames)
+      throw InputError(fmt::format("{}: {} frames is more than {}", description_, pattern_->count, kMaxListedFrames));
+    // The widest path: prefix, pattern and a 19-digit index (+ sign).
+    path_.reserve(pattern_->prefix.size() + pattern_->pattern.size() + 24);
+  }
+  const long long count = frame_count();
+  if (count <= 0) throw InputError(description_ + ": no frames");
   if (!(fps_ > 0.0 && fps_ < 1e6)) throw InputError(fmt::format("{}: frame rate {} is not > 0", description_, fps_));
   int width = options_.width, height = options_.height;
   if (width <= 0 || height <= 0) {
     const char* first_reason = nullptr;
-    const size_t probes = std::min(paths_.size(), static_cast<size_t>(kProbeLimit));
-    for (size_t i = 0; i < probes && width <= 0; ++i) {
+    const long long probes = std::min<long long>(count, kProbeLimit);
+    std::string first_path;
+    for (long long i = 0; i < probes && width <= 0; ++i) {
       ImageHeader header;
-      if (const char* why = probe_image_file(paths_[i].c_str(), header)) {
+      const char* path = path_at(i);
+      if (i == 0) first_path = path;
+      if (const char* why = probe_image_file(path, header)) {
         if (!first_reason) first_reason = why;
         continue;
       }
@@ -132,7 +173,7 @@ SourceInfo ImageListSource::configure() {
     }
     if (width <= 0)
       throw InputError(fmt::format("{}: none of the first {} frames is a readable image ({}: {})", description_,
-                                   probes, paths_.front(), first_reason));
+                                   probes, first_path, first_reason));
   } else if (width > kMaxImageSide || height > kMaxImageSide ||
              static_cast<long long>(width) * height > kMaxImagePixels) {
     throw InputError(fmt::format("{}: requested size {}x{} is too large", description_, width, height));
@@ -145,9 +186,9 @@ SourceInfo ImageListSource::configure() {
   info.width = width;
   info.height = height;
   info.fps = fps_;
-  info.frame_count = static_cast<long long>(paths_.size());
+  info.frame_count = count;
   info.live = false;
-  info.description = fmt::format("{} ({} frames, {}x{})", description_, paths_.size(), width, height);
+  info.description = fmt::format("{} ({} frames, {}x{})", description_, count, width, height);
   return info;
 }
 
@@ -158,7 +199,7 @@ void ImageListSource::start() {
 }
 
 FrameStatus ImageListSource::read(uint8_t* dst, FrameMeta& meta) noexcept {
-  if (!configured_ || next_ >= paths_.size()) {
+  if (!configured_ || static_cast<long long>(next_) >= frame_count()) {
     meta.status = FrameStatus::kEndOfStream;
     meta.reason = "";
     return meta.status;
@@ -168,7 +209,7 @@ FrameStatus ImageListSource::read(uint8_t* dst, FrameMeta& meta) noexcept {
   meta.capture_ns = pacer_.paced() ? pacer_.wait(index) : steady_now_ns();
   meta.index = index;
   const char* why = "";
-  meta.status = decoder_.decode_file(paths_[next_].c_str(), dst, why);
+  meta.status = decoder_.decode_file(path_at(index), dst, why);
   meta.reason = why;
   ++next_;
   return meta.status;

@@ -2,6 +2,8 @@
 // sequence.json), or the "dir:" spec expanded by expand_frame_spec().
 #pragma once
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,6 +13,16 @@
 
 namespace handcap::platform {
 
+// Frames `prefix + pattern % i` for i = 0 .. count-1 (sequence.json's
+// "frames" and "count"), each path made when its frame is read: a sequence of
+// 10 million frames costs no more memory than one of ten. `pattern` must pass
+// frame_pattern_error(); `prefix` is literal (it may hold '%').
+struct FramePattern {
+  std::string prefix;
+  std::string pattern;
+  long long count = 0;
+};
+
 class ImageListSource final : public FrameSource {
  public:
   // `fps` is the sequence's rate (reported, and used for pacing when
@@ -18,6 +30,10 @@ class ImageListSource final : public FrameSource {
   // first path). A path that is missing or bad at read time is a kBadFrame.
   ImageListSource(std::vector<std::string> paths, double fps, SourceOptions options = {},
                   std::string description = {});
+  // The same over a numbered pattern, without listing the paths (a factory:
+  // a constructor would make `{"a.png", "b.png"}` ambiguous).
+  static std::unique_ptr<ImageListSource> numbered(FramePattern frames, double fps, SourceOptions options = {},
+                                                   std::string description = {});
 
   // Learns the size from options.width/height or else from the first frame whose
   // header reads; throws InputError naming the list when no frame can be read
@@ -30,7 +46,15 @@ class ImageListSource final : public FrameSource {
   static constexpr int kProbeLimit = 32;
 
  private:
+  ImageListSource(double fps, SourceOptions options, std::string description);
+  long long frame_count() const noexcept;
+  // Path of frame i: the listed one, or formatted into path_ (reused; its
+  // capacity is reserved in configure(), so reading allocates no path).
+  const char* path_at(long long i) noexcept;
+
   std::vector<std::string> paths_;
+  std::optional<FramePattern> pattern_;
+  std::string path_;
   double fps_;
   SourceOptions options_;
   std::string description_;
@@ -53,6 +77,8 @@ std::vector<std::string> expand_frame_spec(const std::string& pattern);
 // %u, width <= 2 digits) and otherwise only literal text and %%; else the reason.
 const char* frame_pattern_error(const std::string& pattern) noexcept;
 std::string format_frame_index(const std::string& pattern, long long index);
+// Appends the formatted index to `out` (no allocation within its capacity).
+void append_frame_index(std::string& out, const std::string& pattern, long long index);
 
 inline constexpr long long kMaxListedFrames = 10'000'000;
 
