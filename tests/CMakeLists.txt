@@ -46,3 +46,21 @@ if(HANDCAP_BUILD_BENCHMARKS)
     target_link_libraries(handcap_microbench PRIVATE handcap_engine benchmark::benchmark benchmark::benchmark_main handcap_options)
   endif()
 endif()
+
+# Heap allocations counted from outside the process (issue 7): an LD_PRELOAD
+# shim counts every malloc/calloc/realloc/aligned_alloc/posix_memalign/memalign
+# and operator new of `handcap bench`, for 300 and 900 replayed frames with the
+# same pre-render; the difference must stay a small constant. Not under the
+# sanitizers (they interpose the allocator themselves) nor under an emulator
+# (LD_PRELOAD would reach qemu, not the program).
+if(NOT HANDCAP_SANITIZE AND NOT (CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR))
+  add_library(handcap_alloc_count MODULE ${CMAKE_CURRENT_SOURCE_DIR}/tools/alloc_count/alloc_count.cpp)
+  target_link_libraries(handcap_alloc_count PRIVATE handcap_options ${CMAKE_DL_LIBS})
+  set_target_properties(handcap_alloc_count PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  add_test(NAME AllocCount.BenchAllocationsDoNotGrowWithTheFrameCount
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/alloc_count/check_alloc_growth.sh
+            $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_alloc_count> 300 900 100)
+  # About 12 s on 2 cores (both runs): not labelled slow.
+  set_tests_properties(AllocCount.BenchAllocationsDoNotGrowWithTheFrameCount PROPERTIES TIMEOUT 900)
+  add_dependencies(handcap_tests handcap_alloc_count)
+endif()

@@ -1,0 +1,241 @@
+// LD_PRELOAD shim counting heap allocations of a whole process from outside
+// (issue 7): malloc, calloc, realloc, aligned_alloc, posix_memalign, memalign
+// and every operator new are interposed, counted, and passed to the next
+// definition (dlsym RTLD_NEXT: glibc's allocator, libstdc++'s operator new).
+// At exit the totals go to the file named by HANDCAP_ALLOC_COUNT_OUT, one
+// "name count" per line; `total` is the number of C-level allocations
+// (operator new reaches malloc, so it is inside `total` too; `new` says how
+// many of them came through it).
+//
+//   HANDCAP_ALLOC_COUNT_OUT=counts.txt LD_PRELOAD=libhandcap_alloc_count.so handcap bench ...
+//
+// Nothing here allocates: the counters are atomics, the report is written with
+// open/write, and the few allocations dlsym makes while the real functions are
+// being looked up come from a static bootstrap arena that free() recognises.
+#include <dlfcn.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+
+namespace {
+
+using MallocFn = void* (*)(size_t);
+using CallocFn = void* (*)(size_t, size_t);
+using ReallocFn = void* (*)(void*, size_t);
+using FreeFn = void (*)(void*);
+using AlignedAllocFn = void* (*)(size_t, size_t);
+using PosixMemalignFn = int (*)(void**, size_t, size_t);
+using MemalignFn = void* (*)(size_t, size_t);
+using NewFn = void* (*)(size_t);
+using NewAlignedFn = void* (*)(size_t, std::align_val_t);
+using NewNothrowFn = void* (*)(size_t, const std::nothrow_t&);
+using NewAlignedNothrowFn = void* (*)(size_t, std::align_val_t, const std::nothrow_t&);
+
+struct Real {
+  MallocFn malloc = nullptr;
+  CallocFn calloc = nullptr;
+  ReallocFn realloc = nullptr;
+  FreeFn free = nullptr;
+  AlignedAllocFn aligned_alloc = nullptr;
+  PosixMemalignFn posix_memalign = nullptr;
+  MemalignFn memalign = nullptr;
+  NewFn op_new = nullptr, op_new_array = nullptr;
+  NewAlignedFn op_new_aligned = nullptr, op_new_array_aligned = nullptr;
+  NewNothrowFn op_new_nothrow = nullptr, op_new_array_nothrow = nullptr;
+  NewAlignedNothrowFn op_new_aligned_nothrow = nullptr, op_new_array_aligned_nothrow = nullptr;
+};
+Real real;
+
+enum Counter { kMalloc, kCalloc, kRealloc, kAlignedAlloc, kPosixMemalign, kMemalign, kNew, kCounters };
+constexpr const char* kNames[kCounters] = {"malloc", "calloc", "realloc", "aligned_alloc",
+                                           "posix_memalign", "memalign", "new"};
+std::atomic<uint64_t> counts[kCounters];
+std::atomic<uint64_t> bytes{0};
+
+void count(Counter c, size_t size) {
+  counts[c].fetch_add(1, std::memory_order_relaxed);
+  bytes.fetch_add(size, std::memory_order_relaxed);
+}
+
+// Bootstrap arena for allocations made while dlsym resolves the real functions.
+alignas(64) char arena[64 * 1024];
+std::atomic<size_t> arena_used{0};
+bool in_arena(const void* p) { return p >= arena && p < arena + sizeof arena; }
+void* arena_alloc(size_t size) {
+  const size_t rounded = (size + 63) & ~size_t{63};
+  const size_t at = arena_used.fetch_add(rounded);
+  return at + rounded <= sizeof arena ? arena + at : nullptr;
+}
+
+// Not thread_local: a TLS access from a preloaded library may itself allocate.
+// Resolution runs once, at the process's first allocation.
+std::atomic<bool> resolving{false};
+
+template <typename Fn>
+Fn next(const char* name) {
+  return reinterpret_cast<Fn>(::dlsym(RTLD_NEXT, name));
+}
+
+void resolve() {
+  if (real.malloc || resolving.exchange(true)) return;
+  real.calloc = next<CallocFn>("calloc");
+  real.realloc = next<ReallocFn>("realloc");
+  real.free = next<FreeFn>("free");
+  real.aligned_alloc = next<AlignedAllocFn>("aligned_alloc");
+  real.posix_memalign = next<PosixMemalignFn>("posix_memalign");
+  real.memalign = next<MemalignFn>("memalign");
+  real.op_new = next<NewFn>("_Znwm");
+  real.op_new_array = next<NewFn>("_Znam");
+  real.op_new_aligned = next<NewAlignedFn>("_ZnwmSt11align_val_t");
+  real.op_new_array_aligned = next<NewAlignedFn>("_ZnamSt11align_val_t");
+  real.op_new_nothrow = next<NewNothrowFn>("_ZnwmRKSt9nothrow_t");
+  real.op_new_array_nothrow = next<NewNothrowFn>("_ZnamRKSt9nothrow_t");
+  real.op_new_aligned_nothrow = next<NewAlignedNothrowFn>("_ZnwmSt11align_val_tRKSt9nothrow_t");
+  real.op_new_array_aligned_nothrow = next<NewAlignedNothrowFn>("_ZnamSt11align_val_tRKSt9nothrow_t");
+  real.malloc = next<MallocFn>("malloc");  // last: it marks the table complete
+  resolving = false;
+}
+
+void put_number(char*& p, uint64_t v) {
+  char digits[24];
+  int n = 0;
+  do {
+    digits[n++] = static_cast<char>('0' + v % 10);
+    v /= 10;
+  } while (v > 0);
+  while (n > 0) *p++ = digits[--n];
+}
+
+void put_line(char*& p, const char* name, uint64_t v) {
+  for (const char* c = name; *c; ++c) *p++ = *c;
+  *p++ = ' ';
+  put_number(p, v);
+  *p++ = '\n';
+}
+
+__attribute__((destructor)) void report() {
+  const char* path = std::getenv("HANDCAP_ALLOC_COUNT_OUT");
+  if (!path || !*path) return;
+  char text[1024];
+  char* p = text;
+  uint64_t total = 0;
+  for (int c = 0; c < kCounters; ++c) {
+    const uint64_t v = counts[c].load();
+    put_line(p, kNames[c], v);
+    if (c != kNew) total += v;
+  }
+  put_line(p, "total", total);
+  put_line(p, "bytes", bytes.load());
+  const int fd = ::open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  const ssize_t ignored = ::write(fd, text, static_cast<size_t>(p - text));
+  (void)ignored;
+  ::close(fd);
+}
+
+}  // namespace
+
+extern "C" {
+
+void* malloc(size_t size) {
+  resolve();
+  if (!real.malloc) return arena_alloc(size);
+  count(kMalloc, size);
+  return real.malloc(size);
+}
+
+void* calloc(size_t n, size_t size) {
+  resolve();
+  if (!real.calloc) return arena_alloc(n * size);  // the arena is zeroed static storage
+  count(kCalloc, n * size);
+  return real.calloc(n, size);
+}
+
+void* realloc(void* p, size_t size) {
+  resolve();
+  if (in_arena(p) || !real.realloc) {
+    void* q = real.malloc ? real.malloc(size) : arena_alloc(size);
+    if (q && p) {
+      const size_t room = static_cast<size_t>(arena + sizeof arena - static_cast<char*>(p));
+      std::memcpy(q, p, size < room ? size : room);  // arena blocks are never freed nor resized
+    }
+    return q;
+  }
+  count(kRealloc, size);
+  return real.realloc(p, size);
+}
+
+void free(void* p) {
+  if (!p || in_arena(p)) return;
+  resolve();
+  if (real.free) real.free(p);
+}
+
+void* aligned_alloc(size_t alignment, size_t size) {
+  resolve();
+  count(kAlignedAlloc, size);
+  return real.aligned_alloc(alignment, size);
+}
+
+int posix_memalign(void** out, size_t alignment, size_t size) {
+  resolve();
+  count(kPosixMemalign, size);
+  return real.posix_memalign(out, alignment, size);
+}
+
+void* memalign(size_t alignment, size_t size) {
+  resolve();
+  count(kMemalign, size);
+  return real.memalign(alignment, size);
+}
+
+}  // extern "C"
+
+// operator new: counted, then libstdc++'s (which calls malloc above).
+void* operator new(size_t size) {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new(size);
+}
+void* operator new[](size_t size) {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new_array(size);
+}
+void* operator new(size_t size, std::align_val_t a) {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new_aligned(size, a);
+}
+void* operator new[](size_t size, std::align_val_t a) {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new_array_aligned(size, a);
+}
+void* operator new(size_t size, const std::nothrow_t& t) noexcept {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new_nothrow(size, t);
+}
+void* operator new[](size_t size, const std::nothrow_t& t) noexcept {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new_array_nothrow(size, t);
+}
+void* operator new(size_t size, std::align_val_t a, const std::nothrow_t& t) noexcept {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new_aligned_nothrow(size, a, t);
+}
+void* operator new[](size_t size, std::align_val_t a, const std::nothrow_t& t) noexcept {
+  resolve();
+  counts[kNew].fetch_add(1, std::memory_order_relaxed);
+  return real.op_new_array_aligned_nothrow(size, a, t);
+}
