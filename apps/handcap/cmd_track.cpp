@@ -1,4 +1,6 @@
 // handcap track: capture hand motion from a sequence folder or any source.
+#include <cstring>
+
 #include <spdlog/spdlog.h>
 
 #include "apps/handcap/command.hpp"
@@ -14,7 +16,7 @@ namespace handcap::app {
 namespace {
 
 struct TrackArgs {
-  std::string input, source, hand, init, out = "-", overlay, pose_from;
+  std::string input, source, hand, init, out = "-", overlay, pose_from, udp;
   TrackerCliOptions tracker;
   bool sequential = false;
 };
@@ -32,6 +34,10 @@ int run_track(TrackArgs& a) {
   }
   ResultWriter writer;
   writer.open(a.out, a.overlay, in.model, in.info.width, in.info.height, in.info.fps);
+  if (!a.udp.empty()) {
+    writer.add_udp(a.udp);
+    spdlog::info("sending one JSON line per frame to udp {}", writer.udp_peer());
+  }
   platform::Progress progress("track", in.info.frame_count > 0 ? in.info.frame_count : 0);
   opts.progress = [&](long long done, long long) { progress.update(done); };
   platform::install_stop_signals();
@@ -50,6 +56,15 @@ int run_track(TrackArgs& a) {
   }
   progress.finish();
   const bool closed = writer.close();
+  if (!a.udp.empty()) {
+    const auto& u = writer.udp_stats();
+    // Lost datagrams are the consumer's loss, not an output error (udp_sink.hpp).
+    if (u.failed + u.oversized > 0)
+      spdlog::warn("udp {}: {} datagrams sent, {} not sent{}", writer.udp_peer(), u.sent, u.failed + u.oversized,
+                   u.failed > 0 ? std::string(" (last: ") + std::strerror(u.last_errno) + ")" : std::string());
+    else
+      spdlog::debug("udp {}: {} datagrams sent", writer.udp_peer(), u.sent);
+  }
   spdlog::info("{} frames: {} ok, {} lost, {} no hand, {} bad; {:.2f} ms per frame (max {:.2f}), {:.1f} s", s.frames,
                s.ok, s.lost, s.no_hand, s.bad, s.track_ms_mean, s.track_ms_max, s.wall_seconds);
   if (!s.output_ok || !closed) throw OutputError(a.out + ": write failed");
@@ -66,6 +81,8 @@ const RegisterCommand reg(
       sub.add_option("--init", a->init, "Initial state CSV (default: the sequence's init.csv; 'auto': automatic)");
       sub.add_option("--out", a->out, "Pose CSV to write, - for stdout")->capture_default_str();
       sub.add_option("--overlay", a->overlay, "Write the model drawn over the frames to this video (.mp4)");
+      sub.add_option("--udp", a->udp,
+                     "Also send each row as one JSON line per UDP datagram to HOST:PORT (PORT alone: 127.0.0.1)");
       sub.add_flag("--sequential", a->sequential, "Run the stages one after another on one thread (reference mode)");
       sub.add_option("--pose-from", a->pose_from, "Take the global pose of each frame from this pose CSV (articulation only)");
       a->tracker.add_to(sub);

@@ -1,7 +1,9 @@
 // Where tracked frames go: the pose CSV (file or stdout, with keypoints, score
 // and status columns), optionally an overlay video (the model drawn over the
-// frame, written through the video plug-in, platform/video). Network sinks
-// (platform/net) are added by the caller.
+// frame, written through the video plug-in, platform/video) and a live JSON
+// line per frame over UDP (platform/net, `handcap track --udp`). Every output
+// sees the same rows in the same order, whichever path (sequential or
+// pipelined) produced them.
 #pragma once
 
 #include <memory>
@@ -12,6 +14,7 @@
 #include "engine/io/pose_csv.hpp"
 #include "engine/tracker/hand_tracker.hpp"
 #include "kernels/image/grey_image.hpp"
+#include "platform/net/udp_sink.hpp"
 #include "platform/video/video_plugin_api.hpp"
 
 namespace handcap {
@@ -24,13 +27,26 @@ class ResultWriter {
   // asked for and the video plug-in is missing). `overlay` empty: no video.
   void open(const std::string& csv_path, const std::string& overlay_path, const HandModel& model, int width,
             int height, double fps);
+  // Also sends every row as one JSON line (one datagram) to `target`
+  // ("HOST:PORT", "[V6]:PORT" or "PORT" for loopback). After open(); throws
+  // OutputError. The object mirrors the CSV row: frame, status, pose {tx, ty,
+  // s, qw, qx, qy, qz}, joints {column: degrees}, keypoints [[u, v] x 21],
+  // score, latency_ms. A datagram the kernel does not take is dropped and
+  // counted (udp_stats()), never an output failure: a live consumer that goes
+  // away must not stop the capture.
+  void add_udp(const std::string& target);
   // Writes one frame's row (and overlay frame). Returns false once an output
   // failed (disk full, closed pipe); the failure is sticky. No allocation for
-  // the CSV path.
+  // the CSV and UDP paths.
   bool write(const FrameResult& result, const kernels::GreyView* image, double latency_ms) noexcept;
+  // The JSON line of one row, as add_udp() sends it (exposed for tests).
+  std::string_view format_json(const FrameResult& result, double latency_ms) noexcept;
   bool flush() noexcept { return csv_.flush() && ok_; }
   bool close() noexcept;
   const std::string& csv_path() const noexcept { return csv_.path(); }
+  bool has_udp() const noexcept { return udp_.is_open(); }
+  const platform::UdpSinkStats& udp_stats() const noexcept { return udp_.stats(); }
+  const std::string& udp_peer() const noexcept { return udp_.peer(); }
 
  private:
   PoseCsvWriter csv_;
@@ -38,6 +54,8 @@ class ResultWriter {
   std::unique_ptr<platform::video::VideoWriter> video_;  // created by the plug-in, owned here
   cv::Mat overlay_bgr_;  // the frame drawn for the overlay, sized in open()
   HandModel model_;
+  platform::UdpSink udp_;
+  platform::JsonLine line_{8192};  // one frame's JSON, formatted in place (about 1.6 kB)
   bool ok_ = true;
 };
 

@@ -1,0 +1,193 @@
+// `handcap track` (and devices) as a user runs them: live UDP output, an MP4
+// replay, missing cameras.
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/io/pose_csv.hpp"
+#include "engine/io/sequence_json.hpp"
+#include "engine/model/hand_model.hpp"
+#include "engine/synth/synth.hpp"
+#include "platform/errors.hpp"
+#include "platform/image/image_files.hpp"
+#include "platform/video/video_io.hpp"
+#include "tests/support/test_support.hpp"
+
+namespace handcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A synthetic sequence folder (formats.md section 4), small frames.
+std::string make_sequence(const test::TempDir& dir, int frames, int width = 320, int height = 240) {
+  synth::SynthOptions so;
+  so.motion.frames = frames;
+  so.motion.seed = 1;
+  so.motion.width = width;
+  so.motion.height = height;
+  const std::string seq = dir.file("seq");
+  synth::write_sequence(seq, default_hand_model(), so);
+  return seq;
+}
+
+std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+int count_lines(const std::string& text) {
+  int n = 0;
+  for (char c : text) n += c == '\n';
+  return n;
+}
+
+// A UDP socket bound to a free IPv4 loopback port.
+class UdpReceiver {
+ public:
+  UdpReceiver() {
+    fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    int size = 4 << 20;  // room for every datagram of a run (the kernel caps it at rmem_max)
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &size, sizeof size);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof a;
+    if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), len) != 0 ||
+        ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+      ::close(fd_);
+      fd_ = -1;
+    }
+    port_ = ntohs(a.sin_port);
+  }
+  ~UdpReceiver() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  bool ok() const { return fd_ >= 0; }
+  int port() const { return port_; }
+  // The datagrams already queued (the sender has exited when this is called).
+  std::vector<std::string> drain() {
+    std::vector<std::string> got;
+    static char buf[70000];
+    for (;;) {
+      const ssize_t n = ::recv(fd_, buf, sizeof buf, MSG_DONTWAIT);
+      if (n < 0) break;
+      got.emplace_back(buf, static_cast<size_t>(n));
+    }
+    return got;
+  }
+
+ private:
+  int fd_ = -1;
+  int port_ = 0;
+};
+
+TEST(CliTrack, UdpSendsOneJsonDatagramPerFrameMirroringTheCsvRow) {
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 10);
+  // Pipelined with HOST:PORT, then sequential with the port alone (loopback).
+  for (const bool sequential : {false, true}) {
+    UdpReceiver rx;
+    ASSERT_TRUE(rx.ok());
+    const std::string target = sequential ? std::to_string(rx.port()) : "127.0.0.1:" + std::to_string(rx.port());
+    const std::string csv = d.file(sequential ? "seq.csv" : "pipe.csv");
+    std::string err;
+    ASSERT_EQ(test::run_handcap("-q track " + quoted(seq) + " --out " + quoted(csv) + " --udp " + target +
+                                    (sequential ? " --sequential" : ""),
+                                nullptr, &err),
+              0)
+        << err;
+    const auto rows = read_pose_csv(csv);
+    ASSERT_EQ(rows.size(), 10u);
+    const std::vector<std::string> datagrams = rx.drain();
+    ASSERT_EQ(datagrams.size(), rows.size()) << "one datagram per frame (" << target << ")";
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const std::string& text = datagrams[i];
+      ASSERT_EQ(text.back(), '\n') << "a JSON line";
+      EXPECT_EQ(count_lines(text), 1);
+      const auto j = nlohmann::json::parse(text);  // throws (fails the test) when not JSON
+      const PoseRecord& row = rows[i];
+      EXPECT_EQ(j.at("frame").get<int>(), row.frame);
+      EXPECT_EQ(j.at("status").get<std::string>(), row.status);
+      const auto& pose = j.at("pose");
+      EXPECT_NEAR(pose.at("tx").get<double>(), row.pose.tx, 1e-4) << "frame " << i;
+      EXPECT_NEAR(pose.at("ty").get<double>(), row.pose.ty, 1e-4);
+      EXPECT_NEAR(pose.at("s").get<double>(), row.pose.s, 1e-6);
+      const Eigen::Quaterniond q = quaternion_from_rotation(row.pose.R);
+      EXPECT_NEAR(pose.at("qw").get<double>(), q.w(), 1e-7);
+      EXPECT_NEAR(pose.at("qx").get<double>(), q.x(), 1e-7);
+      EXPECT_NEAR(pose.at("qy").get<double>(), q.y(), 1e-7);
+      EXPECT_NEAR(pose.at("qz").get<double>(), q.z(), 1e-7);
+      ASSERT_EQ(j.at("joints").size(), static_cast<size_t>(kJoints));
+      for (int k = 0; k < kJoints; ++k)
+        EXPECT_NEAR(j.at("joints").at(std::string(kJointColumns[k])).get<double>(), row.joints[k], 1e-4)
+            << kJointColumns[k] << " frame " << i;
+      ASSERT_EQ(j.at("keypoints").size(), static_cast<size_t>(kKeypoints));
+      for (const auto& k : j.at("keypoints")) {
+        ASSERT_EQ(k.size(), 2u);
+        EXPECT_TRUE(k[0].is_number() && k[1].is_number());
+      }
+      EXPECT_NEAR(j.at("score").get<double>(), row.score, 1e-4);
+      EXPECT_GE(j.at("latency_ms").get<double>(), 0.0);
+    }
+  }
+}
+
+TEST(CliTrack, Mp4ReplayOfSixtyFramesGivesSixtyRows) {
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 60);
+  const SequenceSpec spec = read_sequence_json(seq);
+  const std::string mp4 = d.file("clip.mp4");
+  {
+    auto writer = platform::video::make_video_writer();
+    std::string error;
+    ASSERT_TRUE(writer->open(mp4, spec.fps, 320, 240, error)) << "the video plug-in cannot write mp4 here: " << error;
+    cv::Mat bgr;
+    for (int i = 0; i < spec.count; ++i) {
+      cv::cvtColor(platform::image::read_grey_image_file(spec.frame_path(i)), bgr, cv::COLOR_GRAY2BGR);
+      ASSERT_TRUE(writer->write_bgr(bgr.data, static_cast<std::ptrdiff_t>(bgr.step[0])));
+    }
+    ASSERT_TRUE(writer->close());
+  }
+  std::string err;
+  ASSERT_EQ(test::run_handcap("-q track --source " + quoted("file:" + mp4) + " --hand " + quoted(seq + "/hand.json") +
+                                  " --init " + quoted(seq + "/init.csv") + " --out " + quoted(d.file("est.csv")),
+                              nullptr, &err),
+            0)
+      << err;
+  const auto rows = read_pose_csv(d.file("est.csv"));
+  ASSERT_EQ(rows.size(), 60u);
+  for (int i = 0; i < 60; ++i) {
+    EXPECT_EQ(rows[static_cast<size_t>(i)].frame, i);
+    EXPECT_NE(rows[static_cast<size_t>(i)].status, "bad_frame") << "frame " << i << " did not decode";
+  }
+}
+
+TEST(CliDevices, MissingCamerasFailWithOneLineNamingWhatIsMissing) {
+  std::string out, err;
+  ASSERT_EQ(test::run_handcap("devices --json", &out, &err), 0) << err;
+  const auto devices = nlohmann::json::parse(out);
+  test::TempDir d;
+  if (!fs::exists("/dev/video99")) {
+    EXPECT_EQ(test::run_handcap("track --source v4l2:/dev/video99 --out " + quoted(d.file("a.csv")), nullptr, &err), 4);
+    EXPECT_EQ(count_lines(err), 1) << err;
+    EXPECT_NE(err.find("v4l2:/dev/video99: no such device"), std::string::npos) << err;
+  }
+  bool has_libcamera = false;
+  for (const auto& dev : devices) has_libcamera |= dev.at("kind") == "libcamera";
+  if (!has_libcamera) {
+    EXPECT_EQ(test::run_handcap("track --source libcamera --out " + quoted(d.file("b.csv")), nullptr, &err), 4);
+    EXPECT_EQ(count_lines(err), 1) << err;
+    EXPECT_NE(err.find("libcamera"), std::string::npos) << err;
+    EXPECT_NE(err.find("no cameras found"), std::string::npos) << err;
+  }
+}
+
+}  // namespace
+}  // namespace handcap
