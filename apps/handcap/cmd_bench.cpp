@@ -14,6 +14,7 @@
 #include "kernels/random/counter_rng.hpp"
 #include "engine/tracker/tracking_pipeline.hpp"
 #include "platform/clock/process_stats.hpp"
+#include "platform/errors.hpp"
 #include "platform/sources/memory_source.hpp"
 #include "platform/terminal/progress.hpp"
 #include "platform/terminal/signals.hpp"
@@ -41,10 +42,13 @@ int run_bench(BenchArgs& a) {
   const HandModel& model = default_hand_model();
   const auto truth = synth::make_motion(model, mo);
   platform::MemorySource source(width, height, a.fps > 0 ? a.fps : 30.0);
+  // From here on SIGINT/SIGTERM stop the run (also during the pre-render).
+  platform::install_stop_signals();
   {
     platform::Progress progress("rendering", rendered);
     synth::FrameRenderer renderer(model, width, height, synth::RenderOptions{});
     for (int f = 0; f < rendered; ++f) {
+      if (platform::stop_signalled()) return exit_code::kInterrupted;
       const cv::Mat img = renderer.render(truth[static_cast<size_t>(f)], kernels::stream_key(mo.seed, f, 0x6e6f697365ull));
       source.add_frame(img.data);
       progress.update(f + 1);
@@ -57,7 +61,6 @@ int run_bench(BenchArgs& a) {
 
   TrackOptions opts;
   a.tracker.apply(opts);
-  platform::install_stop_signals();
   opts.stop_requested = [] { return platform::stop_signalled(); };
   // Stop after exactly a.frames frames: the source plays whole repeats.
   std::atomic<long long> done{0};
@@ -102,7 +105,13 @@ int run_bench(BenchArgs& a) {
                 static_cast<unsigned long long>(rep.frames_out));
     std::printf("resident memory: %.1f MiB at start, %.1f MiB at end\n", rss_start, rss_end);
   }
-  return 0;
+  // The figures of an interrupted run are printed (they cover the frames
+  // replayed so far), and the exit code says it was cut short.
+  if (platform::stop_signalled()) {
+    spdlog::warn("interrupted after {} of {} frames", rep.frames_out, a.frames);
+    return exit_code::kInterrupted;
+  }
+  return exit_code::kOk;
 }
 
 const RegisterCommand reg(

@@ -1,6 +1,7 @@
 // handcap track: capture hand motion from a sequence folder or any source.
 #include <cstring>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "apps/handcap/command.hpp"
@@ -19,6 +20,7 @@ struct TrackArgs {
   std::string input, source, hand, init, out = "-", overlay, pose_from, udp;
   TrackerCliOptions tracker;
   bool sequential = false;
+  double stall_timeout_s = 10.0;
 };
 
 int run_track(TrackArgs& a) {
@@ -27,6 +29,7 @@ int run_track(TrackArgs& a) {
   TrackInput in = open_track_input(input, a.hand, a.init);
   TrackOptions opts;
   a.tracker.apply(opts);
+  opts.stall_timeout_ms = static_cast<int>(a.stall_timeout_s * 1000.0 + 0.5);
   std::vector<PoseRecord> given;
   if (!a.pose_from.empty()) {
     given = read_pose_csv(a.pose_from);
@@ -67,8 +70,16 @@ int run_track(TrackArgs& a) {
   }
   spdlog::info("{} frames: {} ok, {} lost, {} no hand, {} bad; {:.2f} ms per frame (max {:.2f}), {:.1f} s", s.frames,
                s.ok, s.lost, s.no_hand, s.bad, s.track_ms_mean, s.track_ms_max, s.wall_seconds);
-  if (!s.output_ok || !closed) throw OutputError(a.out + ": write failed");
-  return s.interrupted ? exit_code::kInterrupted : exit_code::kOk;
+  if (!s.output_ok || !closed) throw OutputError(writer.error_message());
+  if (s.interrupted) return exit_code::kInterrupted;
+  // Every row read before is written and flushed (writer.close() above); the
+  // device failure is still the run's outcome.
+  if (s.device_lost)
+    throw DeviceError(fmt::format("{}: device lost after {} frames (their rows are written)", input, s.frames));
+  if (s.stalled)
+    throw DeviceError(fmt::format("{}: no frame for {:g} s, gave up after {} frames (their rows are written)", input,
+                                  a.stall_timeout_s, s.frames));
+  return exit_code::kOk;
 }
 
 const RegisterCommand reg(
@@ -83,6 +94,9 @@ const RegisterCommand reg(
       sub.add_option("--overlay", a->overlay, "Write the model drawn over the frames to this video (.mp4)");
       sub.add_option("--udp", a->udp,
                      "Also send each row as one JSON line per UDP datagram to HOST:PORT (PORT alone: 127.0.0.1)");
+      sub.add_option("--stall-timeout", a->stall_timeout_s,
+                     "Live sources: end the run (exit 4) after this many seconds without a frame; 0 = wait forever")
+          ->capture_default_str()->check(CLI::Range(0.0, 86400.0));
       sub.add_flag("--sequential", a->sequential, "Run the stages one after another on one thread (reference mode)");
       sub.add_option("--pose-from", a->pose_from, "Take the global pose of each frame from this pose CSV (articulation only)");
       a->tracker.add_to(sub);

@@ -166,7 +166,7 @@ void PoseCsvWriter::open(const std::string& path, Columns columns) {
   if (columns_.status) fmt::format_to(std::back_inserter(buf_), ",status");
   if (columns_.latency) fmt::format_to(std::back_inserter(buf_), ",latency_ms");
   buf_.push_back('\n');
-  if (std::fwrite(buf_.data(), 1, buf_.size(), file_) != buf_.size()) ok_ = false;
+  if (std::fwrite(buf_.data(), 1, buf_.size(), file_) != buf_.size()) fail();
 }
 
 bool PoseCsvWriter::write(const PoseRecord& rec, const std::array<Eigen::Vector2d, kKeypoints>* keypoints,
@@ -195,20 +195,25 @@ bool PoseCsvWriter::write(const PoseRecord& rec, const std::array<Eigen::Vector2
   if (columns_.status) fmt::format_to(out, ",{}", rec.status.empty() ? std::string_view("ok") : rec.status);
   if (columns_.latency) fmt::format_to(out, ",{:.3f}", latency_ms);
   buf_.push_back('\n');
-  if (std::fwrite(buf_.data(), 1, buf_.size(), file_) != buf_.size()) ok_ = false;
+  if (std::fwrite(buf_.data(), 1, buf_.size(), file_) != buf_.size()) fail();
   return ok_;
+}
+
+void PoseCsvWriter::fail() noexcept {
+  if (ok_) errno_ = errno;  // the first failure names the cause (ENOSPC, EPIPE, ...)
+  ok_ = false;
 }
 
 bool PoseCsvWriter::flush() noexcept {
   if (!file_) return ok_;
-  if (std::fflush(file_) != 0) ok_ = false;
+  if (std::fflush(file_) != 0) fail();
   return ok_;
 }
 
 bool PoseCsvWriter::close() noexcept {
   if (!file_) return ok_;
   flush();
-  if (owns_ && std::fclose(file_) != 0) ok_ = false;
+  if (owns_ && std::fclose(file_) != 0) fail();
   file_ = nullptr;
   return ok_;
 }

@@ -57,12 +57,17 @@ class PoseCsvWriter {
   bool flush() noexcept;
   bool close() noexcept;
   bool ok() const noexcept { return ok_; }
+  // errno of the first failed write or flush (0: none or unknown).
+  int error_number() const noexcept { return errno_; }
   const std::string& path() const noexcept { return path_; }
 
  private:
+  void fail() noexcept;
+
   FILE* file_ = nullptr;
   bool owns_ = false;
   bool ok_ = true;
+  int errno_ = 0;
   Columns columns_{};
   std::string path_;
   fmt::memory_buffer buf_;

@@ -1,5 +1,7 @@
 #include "engine/tracker/result_writer.hpp"
 
+#include <cstring>
+
 #include <opencv2/imgproc.hpp>
 
 #include "engine/eval/overlay.hpp"
@@ -18,6 +20,8 @@ void ResultWriter::open(const std::string& csv_path, const std::string& overlay_
   csv_.open(csv_path, cols);
   model_ = model;
   ok_ = true;
+  overlay_failed_ = false;
+  overlay_path_ = overlay_path;
   record_.status.reserve(32);
   if (!overlay_path.empty()) {
     video_ = platform::video::make_video_writer();
@@ -102,18 +106,35 @@ bool ResultWriter::write(const FrameResult& r, const kernels::GreyView* image, d
       const cv::Scalar colour = r.status == TrackStatus::kOk ? cv::Scalar(40, 220, 40) : cv::Scalar(40, 40, 230);
       if (r.status != TrackStatus::kSearching && r.status != TrackStatus::kNoHand)
         draw_model_overlay(overlay_bgr_, model_, r.pose, r.joints, colour, 1);
-      if (!video_->write_bgr(overlay_bgr_.data, static_cast<std::ptrdiff_t>(overlay_bgr_.step[0]))) ok_ = false;
+      if (!video_->write_bgr(overlay_bgr_.data, static_cast<std::ptrdiff_t>(overlay_bgr_.step[0]))) {
+        ok_ = false;
+        overlay_failed_ = true;
+      }
     } catch (...) {
       ok_ = false;
+      overlay_failed_ = true;
     }
   }
   return ok_;
 }
 
+std::string ResultWriter::error_message() const {
+  if (!csv_.ok()) {
+    const std::string name = csv_.path() == "-" ? std::string("stdout") : csv_.path();
+    const int e = csv_.error_number();
+    return name + ": write failed" + (e != 0 ? std::string(": ") + std::strerror(e) : std::string());
+  }
+  if (overlay_failed_) return overlay_path_ + ": writing the overlay video failed";
+  return csv_.path() + ": write failed";
+}
+
 bool ResultWriter::close() noexcept {
   udp_.close();
   if (video_) {
-    if (!video_->close()) ok_ = false;
+    if (!video_->close()) {
+      ok_ = false;
+      overlay_failed_ = true;
+    }
     video_.reset();
   }
   if (!csv_.close()) ok_ = false;

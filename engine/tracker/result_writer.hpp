@@ -44,6 +44,9 @@ class ResultWriter {
   bool flush() noexcept { return csv_.flush() && ok_; }
   bool close() noexcept;
   const std::string& csv_path() const noexcept { return csv_.path(); }
+  // One line naming the output that failed and why ("est.csv: write failed: No
+  // space left on device"), for the app boundary.
+  std::string error_message() const;
   bool has_udp() const noexcept { return udp_.is_open(); }
   const platform::UdpSinkStats& udp_stats() const noexcept { return udp_.stats(); }
   const std::string& udp_peer() const noexcept { return udp_.peer(); }
@@ -54,6 +57,8 @@ class ResultWriter {
   std::unique_ptr<platform::video::VideoWriter> video_;  // created by the plug-in, owned here
   cv::Mat overlay_bgr_;  // the frame drawn for the overlay, sized in open()
   HandModel model_;
+  std::string overlay_path_;
+  bool overlay_failed_ = false;
   platform::UdpSink udp_;
   platform::JsonLine line_{8192};  // one frame's JSON, formatted in place (about 1.6 kB)
   bool ok_ = true;

@@ -38,6 +38,7 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
   const auto t0 = std::chrono::steady_clock::now();
   in.source->start();
   double total_ms = 0;
+  int64_t last_frame_ns = platform::steady_now_ns();
   for (;;) {
     if (options.stop_requested && options.stop_requested()) {
       sum.interrupted = true;
@@ -45,9 +46,20 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
     }
     const platform::FrameStatus st = in.source->read(frame.data(), meta);
     if (st == platform::FrameStatus::kEndOfStream) break;
-    if (st == platform::FrameStatus::kDeviceLost) break;
-    if (st == platform::FrameStatus::kTimeout) continue;
+    if (st == platform::FrameStatus::kDeviceLost) {
+      sum.device_lost = true;
+      break;
+    }
+    if (st == platform::FrameStatus::kTimeout) {
+      if (options.stall_timeout_ms > 0 &&
+          platform::steady_now_ns() - last_frame_ns >= int64_t{options.stall_timeout_ms} * 1'000'000) {
+        sum.stalled = true;
+        break;
+      }
+      continue;
+    }
     const int64_t start = platform::steady_now_ns();
+    last_frame_ns = start;
     if (st == platform::FrameStatus::kBadFrame) {
       tracker.hold_frame(static_cast<uint64_t>(meta.index), TrackStatus::kBadFrame, result);
       ++sum.bad;

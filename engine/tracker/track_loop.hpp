@@ -23,6 +23,11 @@ struct TrackSummary {
   double track_ms_max = 0;
   bool output_ok = true;
   bool interrupted = false;
+  // How a live run ended early: the device went away (FrameStatus::kDeviceLost),
+  // or gave no frame for TrackOptions::stall_timeout_ms. Every frame read before
+  // is output either way.
+  bool device_lost = false;
+  bool stalled = false;
 };
 
 struct TrackOptions {
@@ -32,6 +37,10 @@ struct TrackOptions {
   const std::vector<PoseRecord>* given_poses = nullptr;  // borrowed; see HandTracker::set_given_poses
   // Polled between frames; true stops the run (SIGINT / SIGTERM).
   std::function<bool()> stop_requested;
+  // A live source that gives no frame for this long ends the run as stalled
+  // (its reads return FrameStatus::kTimeout every SourceOptions::timeout_ms
+  // meanwhile). 0: wait for frames until stopped.
+  int stall_timeout_ms = 10000;
   std::function<void(long long done, long long total)> progress;
 };
 

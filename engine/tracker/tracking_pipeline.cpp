@@ -34,13 +34,19 @@ struct TrackerContext {
   std::atomic<long long> frames{0}, ok{0}, lost{0}, no_hand{0}, bad{0}, searching{0}, pose_failed{0};
   std::atomic<bool> output_ok{true};
   std::atomic<bool> device_lost{false};
+  std::atomic<bool> stalled{false};
   double track_ms_total = 0.0, track_ms_max = 0.0;  // output thread only
 };
 
 class CaptureSource final : public pipeline::Source<TrackerFrame> {
  public:
-  CaptureSource(platform::FrameSource& source, TrackerContext& ctx) : source_(source), ctx_(ctx) {}
+  CaptureSource(platform::FrameSource& source, TrackerContext& ctx, int stall_timeout_ms)
+      : source_(source), ctx_(ctx), stall_ns_(int64_t{stall_timeout_ms} * 1'000'000) {}
   std::string_view name() const noexcept override { return "capture"; }
+  StageStatus start() noexcept override {
+    last_frame_ns_ = platform::steady_now_ns();
+    return StageStatus::kOk;
+  }
   CaptureStatus capture(pipeline::CaptureFrame<TrackerFrame>& f) noexcept override {
     for (;;) {
       if (interrupted_.load(std::memory_order_relaxed)) return CaptureStatus::kEndOfStream;
@@ -50,9 +56,16 @@ class CaptureSource final : public pipeline::Source<TrackerFrame> {
         case platform::FrameStatus::kBadFrame:
           f.payload.capture = st;
           f.capture_ns = f.payload.meta.capture_ns;
+          last_frame_ns_ = platform::steady_now_ns();
           return CaptureStatus::kFrame;
         case platform::FrameStatus::kTimeout:
-          continue;  // a live source stalled: keep waiting (interrupt() ends it)
+          // A live source stalled: keep waiting up to the stall timeout
+          // (interrupt() ends the wait earlier), then end the run cleanly.
+          if (stall_ns_ > 0 && platform::steady_now_ns() - last_frame_ns_ >= stall_ns_) {
+            ctx_.stalled = true;
+            return CaptureStatus::kEndOfStream;
+          }
+          continue;
         case platform::FrameStatus::kDeviceLost:
           ctx_.device_lost = true;
           return CaptureStatus::kEndOfStream;  // the run ends cleanly, every frame so far is output
@@ -66,6 +79,8 @@ class CaptureSource final : public pipeline::Source<TrackerFrame> {
  private:
   platform::FrameSource& source_;
   TrackerContext& ctx_;
+  const int64_t stall_ns_;   // 0: no limit
+  int64_t last_frame_ns_ = 0;  // capture thread only
   std::atomic<bool> interrupted_{false};
 };
 
@@ -197,7 +212,7 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
     if (options.progress) options.progress(n, info.frame_count);
   };
   pipeline::Pipeline<TrackerFrame> p;
-  p.set_source(std::make_unique<CaptureSource>(source, *ctx));
+  p.set_source(std::make_unique<CaptureSource>(source, *ctx, options.stall_timeout_ms));
   p.add_stage(std::make_unique<EdgeStage>(*ctx));
   const int pose = p.add_stage(std::make_unique<PoseStage>(*ctx));
   p.add_stage(std::make_unique<WeightingStage>(*ctx));
@@ -216,10 +231,17 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   source.start();
   p.start();
   bool interrupted = false;
+  bool output_failed = false;
   while (!p.wait_for(std::chrono::milliseconds(50))) {
     if (!interrupted && options.stop_requested && options.stop_requested()) {
       interrupted = true;
       p.stop();  // flushes the frames in flight
+    }
+    if (!interrupted && !output_failed && !ctx->output_ok) {
+      // Disk full, closed pipe: the rows cannot go anywhere, so stop tracking
+      // (the sequential loop stops at the same point).
+      output_failed = true;
+      p.stop();
     }
   }
   p.wait();
@@ -239,6 +261,8 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   s.pose_failed = ctx->pose_failed;
   s.output_ok = ctx->output_ok;
   s.interrupted = interrupted;
+  s.device_lost = ctx->device_lost;
+  s.stalled = ctx->stalled;
   s.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   s.track_ms_mean = s.frames ? ctx->track_ms_total / s.frames : 0.0;
   s.track_ms_max = ctx->track_ms_max;

@@ -4,10 +4,16 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <chrono>
 #include <sstream>
 #include <stdexcept>
 
+#include <csignal>
+#include <thread>
+
+#include <spawn.h>
 #include <sys/wait.h>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include "platform/video/video_io.hpp"
@@ -56,6 +62,56 @@ int run_handcap(const std::string& args, std::string* out, std::string* err) {
   if (err) *err = read_file(tmp.file("err"));
   if (status == -1) return -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+RunningHandcap::RunningHandcap(const std::vector<std::string>& args, const std::string& stdout_path,
+                               const std::string& stderr_path) {
+  std::vector<std::string> storage{HANDCAP_BINARY};
+  storage.insert(storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : storage) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  // HANDCAP_BINARY may be a shell wrapper (cross builds): posix_spawn runs it like exec.
+  if (::posix_spawn(&pid, storage[0].c_str(), &actions, nullptr, argv.data(), environ) != 0) pid = -1;
+  posix_spawn_file_actions_destroy(&actions);
+  pid_ = pid;
+}
+
+RunningHandcap::~RunningHandcap() {
+  if (pid_ > 0 && status_ < 0) {
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+  }
+}
+
+void RunningHandcap::signal(int sig) const {
+  if (pid_ > 0 && status_ < 0) ::kill(pid_, sig);
+}
+
+int RunningHandcap::wait(double seconds) {
+  if (pid_ <= 0) return -1;
+  if (status_ < 0) {
+    int st = 0;
+    const bool done = wait_until([&] { return ::waitpid(pid_, &st, WNOHANG) == pid_; }, seconds);
+    if (!done) return -1;
+    status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  }
+  return status_;
+}
+
+bool wait_until(const std::function<bool()>& pred, double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  for (;;) {
+    if (pred()) return true;
+    if (std::chrono::steady_clock::now() >= deadline) return pred();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
 }
 
 }  // namespace handcap::test

@@ -1,7 +1,9 @@
 // Helpers shared by the unit tests: temporary folders, the built program.
 #pragma once
 
+#include <functional>
 #include <string>
+#include <vector>
 
 namespace handcap::test {
 
@@ -25,5 +27,29 @@ std::string read_file(const std::string& path);
 // Runs the handcap binary with arguments (shell-quoted by the caller); returns
 // the exit status and fills stdout/stderr when the pointers are non-null.
 int run_handcap(const std::string& args, std::string* out = nullptr, std::string* err = nullptr);
+
+// The handcap binary started in the background (posix_spawn, no shell), its
+// stdout and stderr going to files, for tests that signal a running program.
+class RunningHandcap {
+ public:
+  // `args` one per element, without the program name.
+  RunningHandcap(const std::vector<std::string>& args, const std::string& stdout_path, const std::string& stderr_path);
+  ~RunningHandcap();  // kills (SIGKILL) and reaps a program still running
+  RunningHandcap(const RunningHandcap&) = delete;
+  RunningHandcap& operator=(const RunningHandcap&) = delete;
+
+  bool started() const { return pid_ > 0; }
+  void signal(int sig) const;
+  // Exit code (128 + signal when killed by one), or -1 when it is still
+  // running after `seconds`: a guard against hangs, not a speed check.
+  int wait(double seconds);
+
+ private:
+  int pid_ = -1;
+  int status_ = -1;
+};
+
+// Polls until `pred` holds or `seconds` passed; returns pred's last value.
+bool wait_until(const std::function<bool()>& pred, double seconds);
 
 }  // namespace handcap::test

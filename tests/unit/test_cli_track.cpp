@@ -1,8 +1,9 @@
-// `handcap track` (and devices) as a user runs them: live UDP output, an MP4
-// replay, missing cameras.
+// `handcap track` (and bench, devices) as a user runs them: live UDP output,
+// an MP4 replay, missing cameras, a full disk, SIGINT/SIGTERM mid-run.
 #include <gtest/gtest.h>
 
 #include <cerrno>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
 
@@ -186,6 +187,72 @@ TEST(CliDevices, MissingCamerasFailWithOneLineNamingWhatIsMissing) {
     EXPECT_EQ(count_lines(err), 1) << err;
     EXPECT_NE(err.find("libcamera"), std::string::npos) << err;
     EXPECT_NE(err.find("no cameras found"), std::string::npos) << err;
+  }
+}
+
+TEST(CliFaults, FullDiskIsExitCodeFiveWithOneLine) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 12);
+  for (const char* mode : {"", " --sequential"}) {
+    std::string err;
+    EXPECT_EQ(test::run_handcap("-q track " + quoted(seq) + " --out /dev/full" + mode, nullptr, &err), 5) << mode;
+    EXPECT_EQ(count_lines(err), 1) << err;
+    EXPECT_NE(err.find("/dev/full: write failed: No space left on device"), std::string::npos) << err;
+  }
+}
+
+// Rows 0..n-1, each complete (read_pose_csv refuses a cut row), n in [1, total).
+void expect_complete_prefix(const std::string& csv, int total, const std::string& what) {
+  const std::string text = test::read_file(csv);
+  ASSERT_FALSE(text.empty()) << what;
+  EXPECT_EQ(text.back(), '\n') << what << ": the last row is cut";
+  const auto rows = read_pose_csv(csv);
+  ASSERT_GE(rows.size(), 1u) << what;
+  EXPECT_LT(rows.size(), static_cast<size_t>(total)) << what << ": the run was not interrupted";
+  for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(rows[i].frame, static_cast<int>(i)) << what;
+}
+
+TEST(CliFaults, SigintAndSigtermDuringTrackFlushEveryFinishedRowAndExit130) {
+  test::TempDir d;
+  constexpr int kFrames = 100;
+  const std::string seq = make_sequence(d, kFrames);
+  for (const int sig : {SIGINT, SIGTERM}) {
+    for (const bool sequential : {false, true}) {
+      const std::string what = std::string(strsignal(sig)) + (sequential ? " sequential" : " pipelined");
+      const std::string csv = d.file(std::to_string(sig) + (sequential ? "s" : "p") + ".csv");  // a fresh file each run
+      std::vector<std::string> args{"-q", "track", seq, "--out", csv, "--method", "random", "--particles", "3000"};
+      if (sequential) args.push_back("--sequential");
+      test::RunningHandcap p(args, d.file("out"), d.file("err"));
+      ASSERT_TRUE(p.started());
+      // Rows reach the file in 4 kB blocks: once one is there, tracking runs.
+      ASSERT_TRUE(test::wait_until([&] { return fs::exists(csv) && fs::file_size(csv) > 0; }, 120)) << what;
+      p.signal(sig);
+      const int code = p.wait(60);
+      ASSERT_NE(code, -1) << what << ": still running 60 s after the signal";
+      EXPECT_EQ(code, 130) << what << "\n" << test::read_file(d.file("err"));
+      expect_complete_prefix(csv, kFrames, what);
+    }
+  }
+}
+
+TEST(CliFaults, SigintAndSigtermDuringBenchExit130WithTheFiguresSoFar) {
+  test::TempDir d;
+  for (const int sig : {SIGINT, SIGTERM}) {
+    const std::string what = strsignal(sig);
+    const std::string err = d.file(std::to_string(sig) + ".err");  // a fresh file each run
+    test::RunningHandcap p({"bench", "--frames", "100000", "--fps", "30", "--rendered", "10", "--json"}, d.file("out"),
+                           err);
+    ASSERT_TRUE(p.started());
+    // The replay has started (and the handlers are in place long before).
+    ASSERT_TRUE(test::wait_until([&] { return test::read_file(err).find("replaying") != std::string::npos; }, 120))
+        << what;
+    p.signal(sig);
+    const int code = p.wait(60);
+    ASSERT_NE(code, -1) << what << ": still running 60 s after the signal";
+    EXPECT_EQ(code, 130) << what << "\n" << test::read_file(err);
+    const auto j = nlohmann::json::parse(test::read_file(d.file("out")));
+    EXPECT_LT(j.at("frames").get<long long>(), 100000) << what;
   }
 }
 
