@@ -6,6 +6,10 @@
 # the design, docs/pipeline.md).
 #
 #   check_alloc_growth.sh HANDCAP SHIM FRAMES_SHORT FRAMES_LONG MAX_EXTRA
+#
+# Both frame counts must be multiples of --rendered (60): bench then replays
+# exactly that many (it plays whole back-and-forth passes and otherwise stops
+# a few in-flight frames late, e.g. 100007 for --frames 100000).
 set -eu
 handcap=$1 shim=$2 short=$3 long=$4 max_extra=$5
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/handcap-alloc-XXXXXX")
