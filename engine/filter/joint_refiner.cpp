@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
 
 #include <tbb/parallel_for.h>
 
@@ -10,12 +11,16 @@ namespace handcap {
 namespace {
 
 // Per-finger start postures (right hand, degrees: flex1, flex2, flex3; the
-// abduction is kept from the start): extended, curled, hooked, half-curled.
+// abduction is kept from the start): extended, curled, hooked, half-curled,
+// and three between them (MCP and PIP three-quarter and quarter curled, PIP
+// half curled alone) for the transitions between postures.
 struct FingerStart {
   double flex1, flex2, flex3;
 };
-constexpr std::array<FingerStart, 4> kFingerStarts = {{{0, 0, 0}, {80, 95, 63}, {0, 90, 60}, {40, 50, 33}}};
+constexpr std::array<FingerStart, 7> kFingerStarts = {
+    {{0, 0, 0}, {80, 95, 63}, {0, 90, 60}, {40, 50, 33}, {60, 75, 50}, {20, 25, 17}, {0, 45, 30}}};
 constexpr std::array<FingerStart, 4> kThumbStarts = {{{0, 0, 0}, {40, 40, 35}, {0, 45, 55}, {20, 20, 20}}};
+constexpr double kThumbStartAbduction = 10.0;  // the second abduction tried with each thumb start
 
 }  // namespace
 
@@ -88,11 +93,19 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
                  (*previous)[joint_index(finger, kFlex2)], (*previous)[joint_index(finger, kFlex3)]);
       try_start(c);
     }
-    const auto& starts = finger == kThumb ? kThumbStarts : kFingerStarts;
+    const std::span<const FingerStart> starts =
+        finger == kThumb ? std::span<const FingerStart>(kThumbStarts) : std::span<const FingerStart>(kFingerStarts);
     for (const auto& s : starts) {
       JointAngles c = j;
       set_finger(c, s.flex1, j[joint_index(finger, kAbd)], s.flex2, s.flex3);
       try_start(c);
+      // The thumb's CMC abduction moves the whole thumb as its flexion does;
+      // a wrong abduction kept from the start traps every start (measured:
+      // CMC stuck at its flexion limit with the abduction 15 degrees off).
+      if (finger == kThumb && j[joint_index(finger, kAbd)] != kThumbStartAbduction) {
+        set_finger(c, s.flex1, kThumbStartAbduction, s.flex2, s.flex3);
+        try_start(c);
+      }
     }
     j = best_j;
   }
@@ -118,6 +131,32 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
           }
         }
         j[k] = best_value;
+      }
+      if (finger == kThumb && params_.abduction) {
+        // Diagonal moves of the CMC (flexion, abduction): the two turn the
+        // thumb's first segment about nearly the same image direction, so a
+        // move along one axis alone often loses where a joint move gains.
+        const int kf = joint_index(finger, kFlex1), ka = joint_index(finger, kAbd);
+        const double base_f = j[kf], base_a = j[ka];
+        double best_f = base_f, best_a = base_a;
+        for (const double df : {step, -step})
+          for (const double da : {step, -step}) {
+            const double vf = std::clamp(base_f + df, lim[kFlex1].lo, lim[kFlex1].hi);
+            const double va = std::clamp(base_a + da, lim[kAbd].lo, lim[kAbd].hi);
+            if (vf == base_f || va == base_a) continue;
+            j[kf] = vf;
+            j[ka] = va;
+            const double l = objective(j);
+            ++evals;
+            if (l > best) {
+              best = l;
+              best_f = vf;
+              best_a = va;
+              improved = true;
+            }
+          }
+        j[kf] = best_f;
+        j[ka] = best_a;
       }
       if (!improved) break;
     }
