@@ -17,6 +17,70 @@ inline int32_t to_fixed(double v) noexcept {
   const double f = v * kernels::kFixedOne;
   return static_cast<int32_t>(f >= 0.0 ? f + 0.5 : f - 0.5);
 }
+
+// Image point to raster coordinates (pixel centres of a 1/scale raster).
+inline void to_raster(const Eigen::Vector2d& img, double inv_scale, float& rx, float& ry) noexcept {
+  rx = static_cast<float>((img.x() + 0.5) * inv_scale - 0.5);
+  ry = static_cast<float>((img.y() + 0.5) * inv_scale - 0.5);
+}
+
+// Painter's keys: the depth of each primitive (palm, then the patches), the
+// mean over its corners; larger is farther. Also each patch's projected
+// corners into `quads`.
+void depth_keys(const Pose& pose, const std::vector<Eigen::Vector3d>& palm3, const HandGeometry& geometry,
+                std::array<std::array<Eigen::Vector2d, 4>, kPatches>& quads,
+                std::array<double, kPrimitives>& key) noexcept {
+  double palm_depth = 0.0;
+  for (const auto& p : palm3) palm_depth += depth(pose, p);
+  key[0] = palm_depth / static_cast<double>(std::max<size_t>(1, palm3.size()));
+  for (int p = 0; p < kPatches; ++p) {
+    const PatchGeometry& g = geometry.patches[p];
+    double z = 0.0;
+    for (int c = 0; c < 4; ++c) {
+      quads[p][c] = project(pose, g.corners[c]);
+      z += depth(pose, g.corners[c]);
+    }
+    key[p + 1] = 0.25 * z;
+  }
+}
+
+// Paints primitive `prim` (0 the palm, p + 1 patch p, from its projected
+// corners in `quads`) into `raster`; xs, ys hold the palm's vertex count.
+void fill_primitive(const Pose& pose, const std::vector<Eigen::Vector3d>& palm3,
+                    const std::array<std::array<Eigen::Vector2d, 4>, kPatches>& quads, double inv_scale,
+                    std::vector<float>& xs, std::vector<float>& ys, int prim, kernels::LabelRaster& raster) noexcept {
+  if (prim == 0) {
+    for (size_t k = 0; k < palm3.size(); ++k) to_raster(project(pose, palm3[k]), inv_scale, xs[k], ys[k]);
+    raster.fill(xs.data(), ys.data(), static_cast<int>(palm3.size()), kPalmLabel);
+  } else {
+    const int p = prim - 1;
+    for (int c = 0; c < 4; ++c) to_raster(quads[p][c], inv_scale, xs[c], ys[c]);
+    raster.fill(xs.data(), ys.data(), 4, patch_label(p));
+  }
+}
+
+// order[0..n) sorted far to near by key[order[i]]: a stable insertion sort
+// (at most 16 primitives), so equal depths keep their index order.
+void sort_far_to_near(int* order, int n, const double* key) noexcept {
+  for (int i = 1; i < n; ++i) {
+    const int v = order[i];
+    int j = i - 1;
+    while (j >= 0 && key[order[j]] < key[v]) {
+      order[j + 1] = order[j];
+      --j;
+    }
+    order[j + 1] = v;
+  }
+}
+
+// The silhouette terms of eq. 8 (area) and of the overlap extension, from
+// t.model_area and t.overlap_area.
+void set_silhouette_terms(LikelihoodTerms& t, int image_area, const LikelihoodParams& params) noexcept {
+  const double sigma_a = std::max(1.0, params.sigma_area_frac * image_area);
+  const double da = static_cast<double>(image_area - t.model_area);
+  t.area = -da * da / (2.0 * sigma_a * sigma_a);
+  t.overlap = -params.overlap_weight * static_cast<double>(image_area + t.model_area - 2 * t.overlap_area);
+}
 }  // namespace
 
 void HandLikelihood::configure(const HandModel& model, int width, int height, const LikelihoodParams& params,
@@ -96,50 +160,16 @@ void HandLikelihood::prepare_frame(const kernels::EdgeMaps& maps) noexcept {
 }
 
 void HandLikelihood::rasterize(const Pose& pose, Scratch& s) noexcept {
-  const double inv = 1.0 / params_.raster_scale;
-  auto to_raster = [&](const Eigen::Vector2d& img, float& rx, float& ry) {
-    rx = static_cast<float>((img.x() + 0.5) * inv - 0.5);
-    ry = static_cast<float>((img.y() + 0.5) * inv - 0.5);
-  };
-  // Depth of each primitive (mean over its corners) for painter's order.
   std::array<double, kPrimitives> key{};
+  depth_keys(pose, palm3_, s.geometry, s.quads, key);
   std::array<int, kPrimitives> order{};
-  double palm_depth = 0.0;
-  for (const auto& p : palm3_) palm_depth += depth(pose, p);
-  key[0] = palm_depth / static_cast<double>(std::max<size_t>(1, palm3_.size()));
-  for (int p = 0; p < kPatches; ++p) {
-    const PatchGeometry& g = s.geometry.patches[p];
-    double z = 0.0;
-    for (int c = 0; c < 4; ++c) {
-      s.quads[p][c] = project(pose, g.corners[c]);
-      z += depth(pose, g.corners[c]);
-    }
-    key[p + 1] = 0.25 * z;
-  }
   for (int i = 0; i < kPrimitives; ++i) order[i] = i;
-  // Far to near (larger depth is farther); insertion sort of 16 keys, stable.
-  for (int i = 1; i < kPrimitives; ++i) {
-    const int v = order[i];
-    int j = i - 1;
-    while (j >= 0 && key[order[j]] < key[v]) {
-      order[j + 1] = order[j];
-      --j;
-    }
-    order[j + 1] = v;
-  }
+  sort_far_to_near(order.data(), kPrimitives, key.data());
   s.raster.clear();
-  for (int i = 0; i < kPrimitives; ++i) {
-    const int prim = order[i];
-    if (prim == 0) {
-      for (size_t k = 0; k < palm3_.size(); ++k) to_raster(project(pose, palm3_[k]), s.xs[k], s.ys[k]);
-      s.raster.fill(s.xs.data(), s.ys.data(), static_cast<int>(palm3_.size()), kPalmLabel);
-    } else {
-      const int p = prim - 1;
-      for (int c = 0; c < 4; ++c) to_raster(s.quads[p][c], s.xs[c], s.ys[c]);
-      s.raster.fill(s.xs.data(), s.ys.data(), 4, patch_label(p));
-    }
-  }
+  const double inv = 1.0 / params_.raster_scale;
+  for (int i = 0; i < kPrimitives; ++i) fill_primitive(pose, palm3_, s.quads, inv, s.xs, s.ys, order[i], s.raster);
 }
+
 
 template <class LabelAt>
 void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
@@ -209,49 +239,21 @@ void HandLikelihood::begin_finger(const Pose& pose, const JointAngles& joints, i
   forward_kinematics(model_, joints, s.geometry);
   // The same painter's keys and order as rasterize(), without the finger.
   std::array<double, kPrimitives> key{};
-  std::array<int, kPrimitives> order{};
-  double palm_depth = 0.0;
-  for (const auto& p : palm3_) palm_depth += depth(pose, p);
-  key[0] = palm_depth / static_cast<double>(std::max<size_t>(1, palm3_.size()));
+  depth_keys(pose, palm3_, s.geometry, s.quads, key);
   s.key_of_label[kPalmLabel] = key[0];
   s.prim_of_label[kPalmLabel] = 0;
   for (int p = 0; p < kPatches; ++p) {
-    const PatchGeometry& g = s.geometry.patches[p];
-    double z = 0.0;
-    for (int c = 0; c < 4; ++c) z += depth(pose, g.corners[c]);
-    key[p + 1] = 0.25 * z;
     s.key_of_label[patch_label(p)] = key[p + 1];
     s.prim_of_label[patch_label(p)] = p + 1;
   }
+  std::array<int, kPrimitives> order{};
   int n = 0;
   for (int i = 0; i < kPrimitives; ++i)
     if (i == 0 || (i - 1) / kPatchesPerFinger != finger) order[n++] = i;  // patch_index(f, k) = f * 3 + k
-  for (int i = 1; i < n; ++i) {
-    const int v = order[i];
-    int j = i - 1;
-    while (j >= 0 && key[order[j]] < key[v]) {
-      order[j + 1] = order[j];
-      --j;
-    }
-    order[j + 1] = v;
-  }
-  const double inv = 1.0 / params_.raster_scale;
-  auto to_raster = [&](const Eigen::Vector2d& img, float& rx, float& ry) {
-    rx = static_cast<float>((img.x() + 0.5) * inv - 0.5);
-    ry = static_cast<float>((img.y() + 0.5) * inv - 0.5);
-  };
+  sort_far_to_near(order.data(), n, key.data());
   s.raster.clear();
-  for (int i = 0; i < n; ++i) {
-    const int prim = order[i];
-    if (prim == 0) {
-      for (size_t k = 0; k < palm3_.size(); ++k) to_raster(project(pose, palm3_[k]), s.xs[k], s.ys[k]);
-      s.raster.fill(s.xs.data(), s.ys.data(), static_cast<int>(palm3_.size()), kPalmLabel);
-    } else {
-      const PatchGeometry& g = s.geometry.patches[prim - 1];
-      for (int c = 0; c < 4; ++c) to_raster(project(pose, g.corners[c]), s.xs[c], s.ys[c]);
-      s.raster.fill(s.xs.data(), s.ys.data(), 4, patch_label(prim - 1));
-    }
-  }
+  const double inv = 1.0 / params_.raster_scale;
+  for (int i = 0; i < n; ++i) fill_primitive(pose, palm3_, s.quads, inv, s.xs, s.ys, order[i], s.raster);
   s.raster.count(low_silhouette_.data(), s.rest_area, s.rest_overlap);
 }
 
@@ -288,25 +290,11 @@ LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAng
     s.key_of_label[patch_label(p)] = key[k];
     order[k] = k;
   }
-  for (int i = 1; i < kPatchesPerFinger; ++i) {
-    const int v = order[i];
-    int j = i - 1;
-    while (j >= 0 && key[order[j]] < key[v]) {
-      order[j + 1] = order[j];
-      --j;
-    }
-    order[j + 1] = v;
-  }
-  const double inv = 1.0 / params_.raster_scale;
+  sort_far_to_near(order.data(), kPatchesPerFinger, key.data());
   s.own.clear();
-  for (int i = 0; i < kPatchesPerFinger; ++i) {
-    const int p = patch_index(f, order[i]);
-    for (int c = 0; c < 4; ++c) {
-      s.xs[c] = static_cast<float>((s.quads[p][c].x() + 0.5) * inv - 0.5);
-      s.ys[c] = static_cast<float>((s.quads[p][c].y() + 0.5) * inv - 0.5);
-    }
-    s.own.fill(s.xs.data(), s.ys.data(), 4, patch_label(p));
-  }
+  const double inv = 1.0 / params_.raster_scale;
+  for (int i = 0; i < kPatchesPerFinger; ++i)
+    fill_primitive(pose, palm3_, s.quads, inv, s.xs, s.ys, patch_index(f, order[i]) + 1, s.own);
   // Union with the rest of the hand: A_M = |rest| + |own \ rest|.
   int area = s.rest_area, overlap = s.rest_overlap;
   const kernels::PixelBox& b = s.own.touched();
@@ -324,10 +312,7 @@ LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAng
   }
   t.model_area = area;
   t.overlap_area = overlap;
-  const double sigma_a = std::max(1.0, params_.sigma_area_frac * image_area_);
-  const double da = static_cast<double>(image_area_ - t.model_area);
-  t.area = -da * da / (2.0 * sigma_a * sigma_a);
-  t.overlap = -params_.overlap_weight * static_cast<double>(image_area_ + t.model_area - 2 * t.overlap_area);
+  set_silhouette_terms(t, image_area_, params_);
 
   // The label the full painter's raster would hold: the finger's patch where
   // it is painted over the rest of the hand, the rest's label otherwise.
@@ -356,11 +341,7 @@ LikelihoodTerms HandLikelihood::evaluate(const Pose& pose, const JointAngles& jo
   LikelihoodTerms t;
   // Silhouette terms.
   s.raster.count(low_silhouette_.data(), t.model_area, t.overlap_area);
-  const int overlap = t.overlap_area;
-  const double sigma_a = std::max(1.0, params_.sigma_area_frac * image_area_);
-  const double da = static_cast<double>(image_area_ - t.model_area);
-  t.area = -da * da / (2.0 * sigma_a * sigma_a);
-  t.overlap = -params_.overlap_weight * static_cast<double>(image_area_ + t.model_area - 2 * overlap);
+  set_silhouette_terms(t, image_area_, params_);
 
   // Edge terms on the laterals (and fingertip ends) of the patches.
   s.points.count = 0;

@@ -71,6 +71,14 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
   likelihood_->begin_finger(pose, j, finger, slot);
   int evals = 1;
   double best = objective(j);
+  // Evaluates one candidate; true (and `best` raised) when it beats the best so far.
+  auto improves = [&](const JointAngles& cand) {
+    const double l = objective(cand);
+    ++evals;
+    if (!(l > best)) return false;
+    best = l;
+    return true;
+  };
   auto set_finger = [&](JointAngles& dst, double f1, double abd, double f2, double f3) {
     dst[joint_index(finger, kFlex1)] = std::clamp(f1, lim[kFlex1].lo, lim[kFlex1].hi);
     dst[joint_index(finger, kAbd)] = std::clamp(abd, lim[kAbd].lo, lim[kAbd].hi);
@@ -80,12 +88,7 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
   if (multi_start) {
     JointAngles best_j = j;
     auto try_start = [&](const JointAngles& cand) {
-      const double l = objective(cand);
-      ++evals;
-      if (l > best) {
-        best = l;
-        best_j = cand;
-      }
+      if (improves(cand)) best_j = cand;
     };
     if (previous) {
       JointAngles c = j;
@@ -122,10 +125,7 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
           const double v = std::clamp(base + delta, lim[slot_j].lo, lim[slot_j].hi);
           if (v == base) continue;
           j[k] = v;
-          const double l = objective(j);
-          ++evals;
-          if (l > best) {
-            best = l;
+          if (improves(j)) {
             best_value = v;
             improved = true;
           }
@@ -146,10 +146,7 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
             if (vf == base_f || va == base_a) continue;
             j[kf] = vf;
             j[ka] = va;
-            const double l = objective(j);
-            ++evals;
-            if (l > best) {
-              best = l;
+            if (improves(j)) {
               best_f = vf;
               best_a = va;
               improved = true;
