@@ -20,14 +20,25 @@
 # Nothing is cached between runs. Environment knobs (for developers):
 #   HANDCAP_ARM64_ROOT    chroot folder (default /var/tmp/handcap-arm64-root)
 #   HANDCAP_ARM64_REUSE=1 keep an existing chroot instead of making a new one
-#   HANDCAP_DEBIAN_MIRROR Debian mirror (default http://deb.debian.org/debian)
+#   HANDCAP_DEBIAN_MIRROR Debian mirror (default: the one this machine's apt
+#                         sources name, else http://deb.debian.org/debian)
 #   HANDCAP_CTEST_ARGS    extra ctest arguments (e.g. "-LE slow" for a subset)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)
 root=${HANDCAP_ARM64_ROOT:-/var/tmp/handcap-arm64-root}
-mirror=${HANDCAP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
-security_mirror=${HANDCAP_DEBIAN_SECURITY_MIRROR:-http://deb.debian.org/debian-security}
+# The archive CI can reach is the one its apt sources name (deb822 "URIs:"
+# or one-line "deb URI suite" entries): the first URI ending in /debian and
+# the first ending in /debian-security.
+host_apt_uri() { # host_apt_uri SUFFIX
+  cat /etc/apt/sources.list /etc/apt/sources.list.d/*.sources /etc/apt/sources.list.d/*.list 2>/dev/null |
+    sed -n -e 's/^URIs:[[:space:]]*//p' -e 's/^deb[[:space:]]\+\(\[[^]]*\][[:space:]]\+\)\?\([^[:space:]]*\).*/\2/p' |
+    tr ' ' '\n' | grep -m1 -E "$1/?\$" | sed 's:/$::' || true
+}
+mirror=${HANDCAP_DEBIAN_MIRROR:-$(host_apt_uri /debian)}
+mirror=${mirror:-http://deb.debian.org/debian}
+security_mirror=${HANDCAP_DEBIAN_SECURITY_MIRROR:-$(host_apt_uri /debian-security)}
+security_mirror=${security_mirror:-http://deb.debian.org/debian-security}
 export DEBIAN_FRONTEND=noninteractive
 
 # Each step's wall time and the CPU time (user+sys) of the processes it ran:
@@ -131,6 +142,7 @@ if [[ ${HANDCAP_ARM64_REUSE:-0} == 1 && -x $root/usr/bin/aarch64-linux-gnu-g++ ]
   step "chroot: reuse $root"
 else
   step "chroot: mmdebstrap bookworm amd64+arm64 into $root"
+  echo "   from $mirror and $security_mirror"
   # --one-file-system: never reach through a mount left over from a killed run.
   if [[ -e $root ]]; then
     umount_all_under_root
