@@ -28,6 +28,7 @@ struct BenchArgs {
   double fps = 30.0;
   bool json = false;
   uint64_t synth_seed = 1;
+  int spin_us = PipelineRunOptions::kAutoSpin;
   TrackerCliOptions tracker;
 };
 
@@ -69,6 +70,7 @@ int run_bench(BenchArgs& a) {
   opts.stop_requested = stop_at;
   PipelineRunOptions run;
   run.policy = pipeline::OverloadPolicy::kReplay;
+  run.idle_spin_us = a.spin_us;
   std::optional<PoseRecord> init = truth.front();
   const double rss_start = platform::resident_mib();
   spdlog::info("replaying {} frames ({} rendered, {}) at {} through the pipeline", a.frames, rendered,
@@ -125,6 +127,7 @@ const RegisterCommand reg(
           ->capture_default_str()->check(CLI::Range(0.0, 10000.0));
       sub.add_flag("--json", a->json, "One JSON object on stdout");
       sub.add_option("--synth-seed", a->synth_seed, "Seed of the synthetic motion")->capture_default_str();
+      add_spin_option(sub, a->spin_us);
       a->tracker.add_to(sub);
       return [a] { return run_bench(*a); };
     },

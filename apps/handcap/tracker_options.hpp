@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "engine/tracker/track_loop.hpp"
+#include "engine/tracker/tracking_pipeline.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/tracker_params.hpp"
 
@@ -25,7 +26,7 @@ struct TrackerCliOptions {
   void add_to(CLI::App& sub) {
     sub.add_option("--method", method, "Articulation sampler: manifold (the paper's), condensation, random")
         ->capture_default_str()->check(CLI::IsMember({"manifold", "condensation", "random"}));
-    sub.add_option("--particles", particles, "Samples per frame (default: manifold 150, condensation 3000, random 5000)")
+    sub.add_option("--particles", particles, "Samples per frame (default: manifold 80, condensation 3000, random 5000)")
         ->check(CLI::Range(1, 100000));
     sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, 256));
     sub.add_option("--seed", seed, "Random seed (same seed, same output, any thread count)")->capture_default_str();
@@ -35,14 +36,15 @@ struct TrackerCliOptions {
     sub.add_option("--param", params, "Set a tracker parameter NAME=VALUE (repeatable; `handcap params` lists them)");
   }
 
-  // Default sample counts: the paper's baselines use 5000 (random) and 3000 (CONDENSATION).
+  // Default sample counts: the paper's baselines use 5000 (random) and 3000
+  // (CONDENSATION); the manifold method FilterParams' default.
   static int default_particles(ArticulationMethod m) {
     switch (m) {
-      case ArticulationMethod::kManifold: return 150;
+      case ArticulationMethod::kManifold: return FilterParams{}.particles;
       case ArticulationMethod::kCondensation: return 3000;
       case ArticulationMethod::kRandomSearch: return 5000;
     }
-    return 150;
+    return FilterParams{}.particles;
   }
 
   // The configuration space to track in (loaded once per run).
@@ -63,5 +65,15 @@ struct TrackerCliOptions {
     for (const auto& p : params) apply_tracker_param(o.params, p);
   }
 };
+
+// --spin-us of the pipelined commands (PipelineRunOptions::idle_spin_us).
+inline void add_spin_option(CLI::App& sub, int& spin_us) {
+  sub.add_option("--spin-us", spin_us,
+                 "Idle pipeline stages poll this many microseconds before sleeping: -1 = two frame intervals "
+                 "for a camera or paced replay, else 0 (low latency while frames keep coming); 0 = sleep at "
+                 "once (least CPU)")
+      ->capture_default_str()
+      ->check(CLI::Range(-1, 10000000));
+}
 
 }  // namespace handcap::app

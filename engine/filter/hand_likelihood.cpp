@@ -296,22 +296,10 @@ LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAng
   for (int i = 0; i < kPatchesPerFinger; ++i)
     fill_primitive(pose, palm3_, s.quads, inv, s.xs, s.ys, patch_index(f, order[i]) + 1, s.own);
   // Union with the rest of the hand: A_M = |rest| + |own \ rest|.
-  int area = s.rest_area, overlap = s.rest_overlap;
-  const kernels::PixelBox& b = s.own.touched();
-  if (!b.empty()) {
-    const uint8_t* own = s.own.labels();
-    const uint8_t* rest = s.raster.labels();
-    for (int y = b.y0; y <= b.y1; ++y) {
-      const size_t off = static_cast<size_t>(y) * low_w_;
-      for (int x = b.x0; x <= b.x1; ++x) {
-        const bool add = own[off + x] != 0 && rest[off + x] == 0;
-        area += add;
-        overlap += add && low_silhouette_[off + x] != 0;
-      }
-    }
-  }
-  t.model_area = area;
-  t.overlap_area = overlap;
+  int added = 0, added_overlap = 0;
+  s.own.count_not_in(s.raster, low_silhouette_.data(), added, added_overlap);
+  t.model_area = s.rest_area + added;
+  t.overlap_area = s.rest_overlap + added_overlap;
   set_silhouette_terms(t, image_area_, params_);
 
   // The label the full painter's raster would hold: the finger's patch where

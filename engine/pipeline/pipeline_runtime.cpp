@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
+#include <thread>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -413,10 +414,18 @@ bool PipelineRuntime::next_work(StageState& s, Message& out) noexcept {
     }
     // Nothing can run: sleep until an input, the section credit, the loop
     // drain or an abort changes. Every one of those notifies s.inbox.
-    s.inbox.await([&] {
+    const auto runnable = [&] {
       return aborted() || (s.feedback_input != nullptr && !s.feedback_input->empty()) ||
              (!s.held && !s.input->empty()) || (s.held && held_ready(s));
-    });
+    };
+    if (config_.idle_spin_ns > 0 && !runnable() && frame_in_flight()) {
+      // Poll first (PipelineConfig::idle_spin_ns) while a frame is on its
+      // way: sched_yield hands the core to any runnable thread, so a poller
+      // never holds up a working stage.
+      const int64_t until = steady_now_ns() + config_.idle_spin_ns;
+      while (!runnable() && frame_in_flight() && steady_now_ns() < until) std::this_thread::yield();
+    }
+    s.inbox.await(runnable);
   }
 }
 

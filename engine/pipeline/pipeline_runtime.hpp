@@ -58,6 +58,14 @@ struct PipelineConfig {
   std::optional<SequentialSection> section;
   int arena_threads = 1;                     // concurrency of the TBB arena (`--threads`)
   std::vector<int> cpu_affinity;             // per thread, [0] = source; -1 or missing = not pinned
+  // While a frame is in the pipeline (captured, not yet output or dropped),
+  // an idle stage first polls its inputs up to this long, yielding its core
+  // to any runnable thread between polls (sched_yield), before it sleeps on
+  // its futex; 0: sleep at once. The hand-offs of a frame in flight then
+  // need no wake-up: on the 2-core VM a stage woken from its futex onto an
+  // idle core started late (docs/pipeline.md, "Waiting"). Between frames
+  // every stage sleeps.
+  int64_t idle_spin_ns = 0;
   int64_t histogram_max_ns = LatencyHistogram::kDefaultMaxNs;
 };
 
@@ -187,6 +195,12 @@ class PipelineRuntime {
   void fail(int stage_id) noexcept;
   void thread_exit() noexcept;
   bool aborted() const noexcept { return aborted_.load(std::memory_order_seq_cst); }
+  // Some frame is captured and neither output nor dropped (relaxed loads: a
+  // polling heuristic, never a correctness condition).
+  bool frame_in_flight() const noexcept {
+    return frames_in_.load(std::memory_order_relaxed) >
+           frames_out_.load(std::memory_order_relaxed) + frames_dropped_.load(std::memory_order_relaxed);
+  }
   static void bump(std::atomic<uint64_t>& counter) noexcept {
     counter.store(counter.load(std::memory_order_relaxed) + 1, std::memory_order_seq_cst);
   }

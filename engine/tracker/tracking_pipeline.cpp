@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 
 #include "engine/pipeline/pipeline.hpp"
 #include "platform/clock/monotonic_clock.hpp"
@@ -193,6 +194,15 @@ class OutputStage final : public pipeline::Stage<TrackerFrame> {
 
 }  // namespace
 
+int64_t idle_spin_ns_for(int idle_spin_us, const platform::SourceInfo& source) noexcept {
+  if (idle_spin_us >= 0) return int64_t{idle_spin_us} * 1000;
+  if (!source.paced) return 0;
+  // Two frame intervals, at most 200 ms (a source of unknown rate: 30 fps).
+  const double fps = source.fps;
+  const double interval_s = 1.0 / (fps > 0.0 && std::isfinite(fps) ? std::max(fps, 10.0) : 30.0);
+  return static_cast<int64_t>(2.0 * interval_s * 1e9);
+}
+
 PipelineRunResult track_pipelined(platform::FrameSource& source, const platform::SourceInfo& info,
                                   const HandModel& model, const std::optional<PoseRecord>& init,
                                   const space::ConfigurationSpace& space, const TrackOptions& options,
@@ -224,6 +234,7 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   cfg.ring_capacity = std::max(1, run.ring_capacity);
   cfg.feedback = pipeline::FeedbackEdge{resample, pose, options.params.iterations};
   cfg.section = pipeline::SequentialSection{pose, resample, 1};
+  cfg.idle_spin_ns = idle_spin_ns_for(run.idle_spin_us, info);
   cfg.arena_threads = 1;  // the tracker owns the weighting arena (options.threads)
   p.configure(cfg, [&](TrackerFrame& f) { f.grey.allocate(info.width, info.height); });
 

@@ -34,6 +34,13 @@ using FrameSink = std::function<void(const FrameResult& result, const kernels::G
 struct PipelineRunOptions {
   pipeline::OverloadPolicy policy = pipeline::OverloadPolicy::kReplay;  // live for cameras
   int ring_capacity = 2;
+  // PipelineConfig::idle_spin_ns in microseconds. kAutoSpin: for a paced
+  // source (a camera, a paced replay) two frame intervals, so the stages poll
+  // while frames keep coming and sleep once the stream pauses; 0 for a file
+  // read as fast as it decodes (polling stages would take the cores from
+  // the decoder: 5.75 instead of 4.85 ms per PNG frame, docs/pipeline.md).
+  static constexpr int kAutoSpin = -1;
+  int idle_spin_us = kAutoSpin;
   FrameSink sink;                  // optional
   ResultWriter* writer = nullptr;  // optional (borrowed)
 };
@@ -42,6 +49,9 @@ struct PipelineRunResult {
   TrackSummary summary;
   pipeline::PipelineReport report;
 };
+
+// The poll time PipelineRunOptions::idle_spin_us asks for, in ns, for `source`.
+int64_t idle_spin_ns_for(int idle_spin_us, const platform::SourceInfo& source) noexcept;
 
 // Runs `input` through the pipeline to its end (or until options.stop_requested).
 PipelineRunResult track_pipelined(TrackInput& input, const space::ConfigurationSpace& space,

@@ -162,4 +162,20 @@ void LabelRaster::count_reference(const uint8_t* mask, int& labelled, int& overl
   }
 }
 
+
+void LabelRaster::count_not_in_reference(const LabelRaster& other, const uint8_t* mask, int& added,
+                                         int& overlap) const noexcept {
+  added = 0;
+  overlap = 0;
+  if (touched_.empty() || other.width_ != width_ || other.height_ != height_) return;
+  for (int y = touched_.y0; y <= touched_.y1; ++y) {
+    const std::size_t off = static_cast<std::size_t>(y) * width_;
+    for (int x = touched_.x0; x <= touched_.x1; ++x) {
+      const bool on = labels_[off + x] != 0 && other.labels_[off + x] == 0;
+      added += on;
+      overlap += on && mask[off + x] != 0;
+    }
+  }
+}
+
 }  // namespace handcap::kernels

@@ -40,6 +40,12 @@ class LabelRaster {
   // count_reference().
   void count(const uint8_t* mask, int& labelled, int& overlap) const noexcept;
   void count_reference(const uint8_t* mask, int& labelled, int& overlap) const noexcept;
+  // The same for the pixels labelled here and unlabelled in `other` (same
+  // size; nothing when the sizes differ), within this raster's touched box:
+  // |this \ other| and |(this \ other) and mask|. SIMD, exactly
+  // count_not_in_reference().
+  void count_not_in(const LabelRaster& other, const uint8_t* mask, int& added, int& overlap) const noexcept;
+  void count_not_in_reference(const LabelRaster& other, const uint8_t* mask, int& added, int& overlap) const noexcept;
 
   // fill() walks each edge over its own rows; polygons with more than this
   // many crossings on a row fall back to fill_reference().

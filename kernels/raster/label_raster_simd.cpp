@@ -1,6 +1,8 @@
-// LabelRaster::count() with Highway (dynamic dispatch over the targets of
-// this architecture). Per raster row of the touched box:
-//   labelled += #{x : label[x] != 0},  overlap += #{x : label[x] != 0 and mask[x] != 0}
+// LabelRaster::count() and count_not_in() with Highway (dynamic dispatch over
+// the targets of this architecture). Per raster row of the touched box:
+//   count:        labelled += #{x : label[x] != 0},  overlap += #{x : label[x] != 0 and mask[x] != 0}
+//   count_not_in: the same with "label[x] != 0" replaced by
+//                 "label[x] != 0 and other[x] == 0"
 // whole vectors via CountTrue, the remainder of the row in scalar code.
 // Pixels are counted in the touched box only (nothing is labelled outside it).
 // Integer counts: exactly count_reference().
@@ -57,6 +59,44 @@ void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRI
   *overlap = static_cast<int>(o);
 }
 
+// CountRow for the pixels labelled here and not in `other`.
+template <class D>
+HWY_INLINE size_t CountNotInRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* HWY_RESTRICT other,
+                                const uint8_t* HWY_RESTRICT m, size_t len, size_t& l, size_t& o) {
+  const size_t lanes = hn::Lanes(d);
+  const auto zero = hn::Zero(d);
+  size_t x = 0;
+  for (; x + lanes <= len; x += lanes) {
+    const auto on = hn::AndNot(hn::Ne(hn::LoadU(d, other + x), zero), hn::Ne(hn::LoadU(d, row + x), zero));
+    l += hn::CountTrue(d, on);
+    o += hn::CountTrue(d, hn::And(on, hn::Ne(hn::LoadU(d, m + x), zero)));
+  }
+  return x;
+}
+
+void CountNotIn(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
+                const uint8_t* HWY_RESTRICT mask, int stride, const PixelBox& box, int* added, int* overlap) {
+  const hn::CappedTag<uint8_t, 32> d32;
+  const hn::CappedTag<uint8_t, 16> d16;
+  const size_t len = static_cast<size_t>(box.x1 - box.x0 + 1);
+  size_t l = 0, o = 0;
+  for (int y = box.y0; y <= box.y1; ++y) {
+    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(stride) + static_cast<size_t>(box.x0);
+    const uint8_t* HWY_RESTRICT row = labels + off;
+    const uint8_t* HWY_RESTRICT oth = other + off;
+    const uint8_t* HWY_RESTRICT m = mask + off;
+    size_t x = CountNotInRow(d32, row, oth, m, len, l, o);
+    x += CountNotInRow(d16, row + x, oth + x, m + x, len - x, l, o);
+    for (; x < len; ++x) {
+      const bool on = row[x] != 0 && oth[x] == 0;
+      l += on;
+      o += on && m[x] != 0;
+    }
+  }
+  *added = static_cast<int>(l);
+  *overlap = static_cast<int>(o);
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace handcap::kernels
 HWY_AFTER_NAMESPACE();
@@ -64,12 +104,20 @@ HWY_AFTER_NAMESPACE();
 #if HWY_ONCE
 namespace handcap::kernels {
 HWY_EXPORT(CountLabelled);
+HWY_EXPORT(CountNotIn);
 
 void LabelRaster::count(const uint8_t* mask, int& labelled, int& overlap) const noexcept {
   labelled = 0;
   overlap = 0;
   if (touched_.empty()) return;
   HWY_DYNAMIC_DISPATCH(CountLabelled)(labels_.data(), mask, width_, touched_, &labelled, &overlap);
+}
+
+void LabelRaster::count_not_in(const LabelRaster& other, const uint8_t* mask, int& added, int& overlap) const noexcept {
+  added = 0;
+  overlap = 0;
+  if (touched_.empty() || other.width_ != width_ || other.height_ != height_) return;
+  HWY_DYNAMIC_DISPATCH(CountNotIn)(labels_.data(), other.labels_.data(), mask, width_, touched_, &added, &overlap);
 }
 }  // namespace handcap::kernels
 #endif

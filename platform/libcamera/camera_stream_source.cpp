@@ -42,6 +42,7 @@ SourceInfo CameraStreamSource::configure() {
   info.fps = setup_.fps > 0 ? setup_.fps : 30.0;
   info.frame_count = -1;
   info.live = true;
+  info.paced = true;
   info.description = fmt::format("{} {} {}x{}, {} buffers", spec_, setup_.format_name, setup_.width, setup_.height,
                                  setup_.buffer_count);
   if (!setup_.description.empty()) info.description += " (" + setup_.description + ")";

@@ -31,6 +31,9 @@ struct SourceInfo {
   double fps = 30;
   long long frame_count = -1;  // -1: live/unknown
   bool live = false;
+  // Frames come at their rate (fps) rather than as fast as they are read: a
+  // camera, or a replay paced like one (MemorySource::set_paced).
+  bool paced = false;
   std::string description;     // e.g. "v4l2:/dev/video0 uvcvideo 'USB Camera' YUYV 640x480"
 };
 

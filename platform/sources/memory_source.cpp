@@ -66,6 +66,7 @@ SourceInfo MemorySource::configure() {
   info.fps = fps_;
   info.frame_count = static_cast<long long>(statuses_.size()) * repeat_;
   info.live = false;
+  info.paced = paced_;
   info.description = fmt::format("memory ({} frames x {}, {}x{}{})", statuses_.size(), repeat_, width_, height_,
                                  paced_ ? fmt::format(", paced at {:.3g} fps", fps_) : std::string());
   return info;

@@ -188,6 +188,7 @@ SourceInfo V4l2Source::configure() {
   info.fps = fps_;
   info.frame_count = -1;
   info.live = true;
+  info.paced = true;
   info.description = fmt::format("v4l2:{} {} '{}' {} {}x{} @ {:.3g} fps, {} buffers", device_, driver, card,
                                  fourcc_name(pixel_format_), width_, height_, fps_, buffers_.size());
   return info;

@@ -1,5 +1,6 @@
-// LabelRaster: the edge-walking fill() and the SIMD count() against their
-// straightforward references, pixel for pixel and count for count.
+// LabelRaster: the edge-walking fill() and the SIMD count() and
+// count_not_in() against their straightforward references, pixel for pixel
+// and count for count.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -116,6 +117,38 @@ TEST(LabelRaster, SimdCountEqualsTheReferenceCount) {
     r.count_reference(mask.data(), lr, orf);
     ASSERT_EQ(l, lr) << "trial " << trial;
     ASSERT_EQ(o, orf) << "trial " << trial;
+  }
+}
+
+TEST(LabelRaster, SimdCountNotInEqualsTheReferenceAndTheUnionArea) {
+  std::mt19937 rng(12);
+  LabelRaster own, rest, both;
+  for (LabelRaster* r : {&own, &rest, &both}) r->configure(161, 119);
+  std::vector<uint8_t> mask(161 * 119);
+  std::vector<float> x, y;
+  for (int trial = 0; trial < 200; ++trial) {
+    own.clear();
+    rest.clear();
+    both.clear();
+    for (auto& m : mask) m = (rng() % 3 == 0) ? 0 : static_cast<uint8_t>(1 + rng() % 200);
+    for (int p = 0; p < 1 + static_cast<int>(rng() % 6); ++p) {
+      const int n = 3 + static_cast<int>(rng() % 8);
+      random_polygon(rng, n, x, y);
+      LabelRaster& dst = rng() % 2 ? own : rest;
+      dst.fill(x.data(), y.data(), n, static_cast<uint8_t>(1 + p));
+      both.fill(x.data(), y.data(), n, static_cast<uint8_t>(1 + p));
+    }
+    int a = -1, o = -1, ar = -2, orf = -2;
+    own.count_not_in(rest, mask.data(), a, o);
+    own.count_not_in_reference(rest, mask.data(), ar, orf);
+    ASSERT_EQ(a, ar) << "trial " << trial;
+    ASSERT_EQ(o, orf) << "trial " << trial;
+    // |rest| + |own \ rest| is the area of the union, drawn in one raster.
+    int lr = 0, lo = 0, lb = 0, ob = 0;
+    rest.count(mask.data(), lr, lo);
+    both.count(mask.data(), lb, ob);
+    ASSERT_EQ(lr + a, lb) << "trial " << trial;
+    ASSERT_EQ(lo + o, ob) << "trial " << trial;
   }
 }
 

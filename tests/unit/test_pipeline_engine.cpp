@@ -131,35 +131,47 @@ TEST(PipelineEndOfStream, FlushesEveryStageBeforeItStops) {
 }
 
 TEST(PipelineStop, MidStreamEndsWithinABoundAndOutputsWhatWasInFlight) {
-  Pipeline<TestFrame> p;
-  RecordingSink* sink = build(p, std::make_unique<CountingSource>(0 /* endless */), {0us, 2000us, 0us}, 100000);
-  p.configure(PipelineConfig{});
-  p.start();
-  std::this_thread::sleep_for(50ms);
-  const auto t0 = std::chrono::steady_clock::now();
-  p.stop();
-  ASSERT_TRUE(p.wait_for(10s)) << "stop() did not end the run";
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_EQ(p.status(), RunStatus::kStopped);
-  const PipelineReport r = p.report();
-  EXPECT_GT(r.frames_out, 0u);
-  EXPECT_EQ(r.frames_out, r.frames_in) << "replay: every captured frame is flushed to the output";
-  EXPECT_EQ(sink->records().size(), r.frames_out);
-  // In flight at most: every ring full and every stage busy (a few frames) x 2 ms.
-  EXPECT_LT(seconds, 1.0);
+  // Idle stages asleep, and idle stages polling while frames are in flight.
+  for (const int64_t idle_spin_ns : {int64_t{0}, int64_t{3'600'000'000'000}}) {
+    SCOPED_TRACE(idle_spin_ns);
+    Pipeline<TestFrame> p;
+    RecordingSink* sink = build(p, std::make_unique<CountingSource>(0 /* endless */), {0us, 2000us, 0us}, 100000);
+    PipelineConfig c;
+    c.idle_spin_ns = idle_spin_ns;
+    p.configure(c);
+    p.start();
+    std::this_thread::sleep_for(50ms);
+    const auto t0 = std::chrono::steady_clock::now();
+    p.stop();
+    ASSERT_TRUE(p.wait_for(10s)) << "stop() did not end the run";
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_EQ(p.status(), RunStatus::kStopped);
+    const PipelineReport r = p.report();
+    EXPECT_GT(r.frames_out, 0u);
+    EXPECT_EQ(r.frames_out, r.frames_in) << "replay: every captured frame is flushed to the output";
+    EXPECT_EQ(sink->records().size(), r.frames_out);
+    // In flight at most: every ring full and every stage busy (a few frames) x 2 ms.
+    EXPECT_LT(seconds, 1.0);
+  }
 }
 
 TEST(PipelineStop, InterruptsACaptureBlockedOnTheDevice) {
-  Pipeline<TestFrame> p;
-  build(p, std::make_unique<BlockedSource>(), {0us}, 16);
-  p.configure(PipelineConfig{});
-  p.start();
-  std::this_thread::sleep_for(20ms);
-  EXPECT_FALSE(p.wait_for(1ms));
-  p.stop();
-  ASSERT_TRUE(p.wait_for(10s));
-  EXPECT_EQ(p.status(), RunStatus::kStopped);
-  EXPECT_EQ(p.report().frames_in, 0u);
+  // With no frame in flight, polling stages sleep too: stop() must wake them.
+  for (const int64_t idle_spin_ns : {int64_t{0}, int64_t{3'600'000'000'000}}) {
+    SCOPED_TRACE(idle_spin_ns);
+    Pipeline<TestFrame> p;
+    build(p, std::make_unique<BlockedSource>(), {0us}, 16);
+    PipelineConfig c;
+    c.idle_spin_ns = idle_spin_ns;
+    p.configure(c);
+    p.start();
+    std::this_thread::sleep_for(20ms);
+    EXPECT_FALSE(p.wait_for(1ms));
+    p.stop();
+    ASSERT_TRUE(p.wait_for(10s));
+    EXPECT_EQ(p.status(), RunStatus::kStopped);
+    EXPECT_EQ(p.report().frames_in, 0u);
+  }
 }
 
 TEST(PipelineFeedback, RunsTheConfiguredPassesPerFrame) {
@@ -264,30 +276,36 @@ TEST(PipelineSection, StatefulChainMatchesAPlainLoop) {
       expected.push_back(f.value);
     }
   }
-  TrackerLikeState state;  // shared by the pose and resampling threads; the section orders them
-  Pipeline<TestFrame> p;
-  p.set_source(std::make_unique<CountingSource>(kFrames));
-  p.add_stage(make_stage<TestFrame>("edges", [](Frame<TestFrame>& f) { edges_fn(f.payload); }));
-  const int pose = p.add_stage(make_stage<TestFrame>("pose", [&](Frame<TestFrame>& f) { pose_fn(f.payload, f.iteration, state); }));
-  p.add_stage(make_stage<TestFrame>("weighting", [&](Frame<TestFrame>& f) { weighting_fn(f.payload, state); }));
-  const int resample = p.add_stage(
-      make_stage<TestFrame>("resample", [&](Frame<TestFrame>& f) { resample_fn(f.payload, f.iteration, state); }));
-  auto sink = std::make_unique<RecordingSink>(kFrames);
-  RecordingSink* out = sink.get();
-  p.add_stage(std::move(sink));
-  PipelineConfig c;
-  c.feedback = FeedbackEdge{resample, pose, kIterations};
-  c.section = SequentialSection{pose, resample, 1};
-  c.ring_capacity = 3;
-  p.configure(c);
-  for (int run = 0; run < 2; ++run) {  // a finished pipeline can run again
-    state = TrackerLikeState{};
-    p.start();
-    ASSERT_TRUE(p.wait_for(30s));
-    ASSERT_EQ(p.status(), RunStatus::kCompleted);
-    ASSERT_EQ(out->records().size(), kFrames);
-    for (uint64_t i = 0; i < kFrames; ++i) ASSERT_EQ(out->records()[i].value, expected[i]) << "frame " << i << " run " << run;
-    EXPECT_EQ(p.report().frames_out, kFrames) << "counters reset between runs";
+  // Stages that sleep at once when idle, and stages that poll first
+  // (PipelineConfig::idle_spin_ns): the same results either way.
+  for (const int64_t idle_spin_ns : {int64_t{0}, int64_t{2'000'000}}) {
+    SCOPED_TRACE(idle_spin_ns);
+    TrackerLikeState state;  // shared by the pose and resampling threads; the section orders them
+    Pipeline<TestFrame> p;
+    p.set_source(std::make_unique<CountingSource>(kFrames));
+    p.add_stage(make_stage<TestFrame>("edges", [](Frame<TestFrame>& f) { edges_fn(f.payload); }));
+    const int pose = p.add_stage(make_stage<TestFrame>("pose", [&](Frame<TestFrame>& f) { pose_fn(f.payload, f.iteration, state); }));
+    p.add_stage(make_stage<TestFrame>("weighting", [&](Frame<TestFrame>& f) { weighting_fn(f.payload, state); }));
+    const int resample = p.add_stage(
+        make_stage<TestFrame>("resample", [&](Frame<TestFrame>& f) { resample_fn(f.payload, f.iteration, state); }));
+    auto sink = std::make_unique<RecordingSink>(kFrames);
+    RecordingSink* out = sink.get();
+    p.add_stage(std::move(sink));
+    PipelineConfig c;
+    c.feedback = FeedbackEdge{resample, pose, kIterations};
+    c.section = SequentialSection{pose, resample, 1};
+    c.ring_capacity = 3;
+    c.idle_spin_ns = idle_spin_ns;
+    p.configure(c);
+    for (int run = 0; run < 2; ++run) {  // a finished pipeline can run again
+      state = TrackerLikeState{};
+      p.start();
+      ASSERT_TRUE(p.wait_for(30s));
+      ASSERT_EQ(p.status(), RunStatus::kCompleted);
+      ASSERT_EQ(out->records().size(), kFrames);
+      for (uint64_t i = 0; i < kFrames; ++i) ASSERT_EQ(out->records()[i].value, expected[i]) << "frame " << i << " run " << run;
+      EXPECT_EQ(p.report().frames_out, kFrames) << "counters reset between runs";
+    }
   }
 }
 
