@@ -20,23 +20,27 @@ namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
 // Counts one row segment of `len` pixels with vectors of tag D; returns the
-// number of pixels consumed (a multiple of the lane count).
-template <class D>
-HWY_INLINE size_t CountRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* HWY_RESTRICT m, size_t len,
-                           size_t& l, size_t& o) {
+// number of pixels consumed (a multiple of the lane count). A pixel counts
+// when row[x] != 0 and, with kNotIn, other[x] == 0.
+template <bool kNotIn, class D>
+HWY_INLINE size_t CountRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* HWY_RESTRICT other,
+                           const uint8_t* HWY_RESTRICT m, size_t len, size_t& l, size_t& o) {
   const size_t lanes = hn::Lanes(d);
   const auto zero = hn::Zero(d);
   size_t x = 0;
   for (; x + lanes <= len; x += lanes) {
-    const auto on = hn::Ne(hn::LoadU(d, row + x), zero);
+    auto on = hn::Ne(hn::LoadU(d, row + x), zero);
+    if constexpr (kNotIn) on = hn::AndNot(hn::Ne(hn::LoadU(d, other + x), zero), on);
     l += hn::CountTrue(d, on);
     o += hn::CountTrue(d, hn::And(on, hn::Ne(hn::LoadU(d, m + x), zero)));
   }
   return x;
 }
 
-void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT mask, int stride,
-                   const PixelBox& box, int* labelled, int* overlap) {
+// Both counts over the rows of `box`; `other` is read only with kNotIn.
+template <bool kNotIn>
+void CountBox(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
+              const uint8_t* HWY_RESTRICT mask, int stride, const PixelBox& box, int* counted, int* overlap) {
   // Hand rows are 20-150 raster pixels: vectors of at most 32 lanes (a 64-lane
   // AVX-512 vector would leave most rows to the scalar tail), then 16, then scalar.
   const hn::CappedTag<uint8_t, 32> d32;
@@ -46,55 +50,28 @@ void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRI
   for (int y = box.y0; y <= box.y1; ++y) {
     const size_t off = static_cast<size_t>(y) * static_cast<size_t>(stride) + static_cast<size_t>(box.x0);
     const uint8_t* HWY_RESTRICT row = labels + off;
+    const uint8_t* HWY_RESTRICT oth = kNotIn ? other + off : nullptr;
     const uint8_t* HWY_RESTRICT m = mask + off;
-    size_t x = CountRow(d32, row, m, len, l, o);
-    x += CountRow(d16, row + x, m + x, len - x, l, o);
+    size_t x = CountRow<kNotIn>(d32, row, oth, m, len, l, o);
+    x += CountRow<kNotIn>(d16, row + x, kNotIn ? oth + x : nullptr, m + x, len - x, l, o);
     for (; x < len; ++x) {
-      const bool on = row[x] != 0;
+      const bool on = row[x] != 0 && (!kNotIn || oth[x] == 0);
       l += on;
       o += on && m[x] != 0;
     }
   }
-  *labelled = static_cast<int>(l);
+  *counted = static_cast<int>(l);
   *overlap = static_cast<int>(o);
 }
 
-// CountRow for the pixels labelled here and not in `other`.
-template <class D>
-HWY_INLINE size_t CountNotInRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* HWY_RESTRICT other,
-                                const uint8_t* HWY_RESTRICT m, size_t len, size_t& l, size_t& o) {
-  const size_t lanes = hn::Lanes(d);
-  const auto zero = hn::Zero(d);
-  size_t x = 0;
-  for (; x + lanes <= len; x += lanes) {
-    const auto on = hn::AndNot(hn::Ne(hn::LoadU(d, other + x), zero), hn::Ne(hn::LoadU(d, row + x), zero));
-    l += hn::CountTrue(d, on);
-    o += hn::CountTrue(d, hn::And(on, hn::Ne(hn::LoadU(d, m + x), zero)));
-  }
-  return x;
+void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT mask, int stride,
+                   const PixelBox& box, int* labelled, int* overlap) {
+  CountBox<false>(labels, nullptr, mask, stride, box, labelled, overlap);
 }
 
 void CountNotIn(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
                 const uint8_t* HWY_RESTRICT mask, int stride, const PixelBox& box, int* added, int* overlap) {
-  const hn::CappedTag<uint8_t, 32> d32;
-  const hn::CappedTag<uint8_t, 16> d16;
-  const size_t len = static_cast<size_t>(box.x1 - box.x0 + 1);
-  size_t l = 0, o = 0;
-  for (int y = box.y0; y <= box.y1; ++y) {
-    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(stride) + static_cast<size_t>(box.x0);
-    const uint8_t* HWY_RESTRICT row = labels + off;
-    const uint8_t* HWY_RESTRICT oth = other + off;
-    const uint8_t* HWY_RESTRICT m = mask + off;
-    size_t x = CountNotInRow(d32, row, oth, m, len, l, o);
-    x += CountNotInRow(d16, row + x, oth + x, m + x, len - x, l, o);
-    for (; x < len; ++x) {
-      const bool on = row[x] != 0 && oth[x] == 0;
-      l += on;
-      o += on && m[x] != 0;
-    }
-  }
-  *added = static_cast<int>(l);
-  *overlap = static_cast<int>(o);
+  CountBox<true>(labels, other, mask, stride, box, added, overlap);
 }
 
 }  // namespace HWY_NAMESPACE
