@@ -73,10 +73,14 @@ int run_bench(BenchArgs& a) {
   run.idle_spin_us = a.spin_us;
   std::optional<PoseRecord> init = truth.front();
   const double rss_start = platform::resident_mib();
+  const double cpu_start = platform::process_cpu_seconds();
   spdlog::info("replaying {} frames ({} rendered, {}) at {} through the pipeline", a.frames, rendered,
                a.fps > 0 ? fmt::format("{} fps", a.fps) : "full speed", opts.params.filter.particles);
   const PipelineRunResult r = track_pipelined(source, info, model, init, a.tracker.space(), opts, run);
   const double rss_end = platform::resident_mib();
+  // CPU the replay cost (every thread), per second of it: 2.0 = both cores busy.
+  const double cpu_seconds = platform::process_cpu_seconds() - cpu_start;
+  const double cpu_load = r.summary.wall_seconds > 0 ? cpu_seconds / r.summary.wall_seconds : 0.0;
   const auto& rep = r.report;
   if (a.json) {
     nlohmann::ordered_json j;
@@ -95,6 +99,9 @@ int run_bench(BenchArgs& a) {
     j["rss_start_mib"] = rss_start;
     j["rss_end_mib"] = rss_end;
     j["rss_peak_mib"] = platform::peak_resident_mib();
+    j["spin_us"] = a.spin_us;
+    j["cpu_seconds"] = cpu_seconds;
+    j["cpu_cores_busy"] = cpu_load;
     for (const auto& st : rep.stages)
       j["stages"][st.name] = {{"p50_ms", ms(st.service.p50_ns)}, {"p99_ms", ms(st.service.p99_ns)},
                               {"max_ms", ms(st.service.max_ns)}, {"calls", st.invocations}};
@@ -106,6 +113,7 @@ int run_bench(BenchArgs& a) {
                 static_cast<unsigned long long>(rep.frames_dropped), r.summary.ok,
                 static_cast<unsigned long long>(rep.frames_out));
     std::printf("resident memory: %.1f MiB at start, %.1f MiB at end\n", rss_start, rss_end);
+    std::printf("cpu: %.1f s for the replay, %.2f cores busy on average\n", cpu_seconds, cpu_load);
   }
   // The figures of an interrupted run are printed (they cover the frames
   // replayed so far), and the exit code says it was cut short.

@@ -7,5 +7,7 @@ namespace handcap::platform {
 double resident_mib() noexcept;
 // Peak resident set size in MiB (getrusage), 0 when unavailable.
 double peak_resident_mib() noexcept;
+// CPU time (user + system) of the whole process so far, in seconds (getrusage).
+double process_cpu_seconds() noexcept;
 
 }  // namespace handcap::platform
