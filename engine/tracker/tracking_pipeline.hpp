@@ -34,10 +34,10 @@ using FrameSink = std::function<void(const FrameResult& result, const kernels::G
 struct PipelineRunOptions {
   pipeline::OverloadPolicy policy = pipeline::OverloadPolicy::kReplay;  // live for cameras
   int ring_capacity = 2;
-  // PipelineConfig::idle_spin_ns in microseconds. kAutoSpin: for a paced
-  // source (a camera, a paced replay) two frame intervals, so the stages poll
-  // while frames keep coming and sleep once the stream pauses; 0 for a file
-  // read as fast as it decodes (polling stages would take the cores from
+  // PipelineConfig::idle_spin_ns in microseconds (the longest poll; stages
+  // poll only while a frame is in flight). kAutoSpin: for a paced source (a
+  // camera, a paced replay) two frame intervals; 0 for a file read as fast
+  // as it decodes (polling stages would take the cores from
   // the decoder: 5.75 instead of 4.85 ms per PNG frame, docs/pipeline.md).
   static constexpr int kAutoSpin = -1;
   int idle_spin_us = kAutoSpin;

@@ -80,5 +80,21 @@ TEST(TrackingPipeline, IdenticalToTheSequentialStagesForAnyThreadCount) {
   ASSERT_EQ(rows.size(), 24u);
 }
 
+TEST(TrackingPipeline, PollsTwoFrameIntervalsForPacedSourcesOnlyUnlessTold) {
+  platform::SourceInfo camera;
+  camera.fps = 30;
+  camera.paced = true;
+  platform::SourceInfo file = camera;
+  file.paced = false;
+  EXPECT_EQ(idle_spin_ns_for(PipelineRunOptions::kAutoSpin, camera), int64_t{66'666'666});
+  EXPECT_EQ(idle_spin_ns_for(PipelineRunOptions::kAutoSpin, file), 0);
+  EXPECT_EQ(idle_spin_ns_for(500, file), 500'000);
+  EXPECT_EQ(idle_spin_ns_for(0, camera), 0);
+  camera.fps = 0;  // unknown rate: as 30 fps
+  EXPECT_EQ(idle_spin_ns_for(PipelineRunOptions::kAutoSpin, camera), int64_t{66'666'666});
+  camera.fps = 1;  // slow cameras: at most 200 ms
+  EXPECT_EQ(idle_spin_ns_for(PipelineRunOptions::kAutoSpin, camera), int64_t{200'000'000});
+}
+
 }  // namespace
 }  // namespace handcap
