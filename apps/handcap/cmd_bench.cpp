@@ -78,7 +78,8 @@ int run_bench(BenchArgs& a) {
                a.fps > 0 ? fmt::format("{} fps", a.fps) : "full speed", opts.params.filter.particles);
   const PipelineRunResult r = track_pipelined(source, info, model, init, a.tracker.space(), opts, run);
   const double rss_end = platform::resident_mib();
-  // CPU the replay cost (every thread), per second of it: 2.0 = both cores busy.
+  // CPU of every thread from the tracker's configuration to the end of the
+  // replay, per second of the replay's wall time: 2.0 = both cores busy.
   const double cpu_seconds = platform::process_cpu_seconds() - cpu_start;
   const double cpu_load = r.summary.wall_seconds > 0 ? cpu_seconds / r.summary.wall_seconds : 0.0;
   const auto& rep = r.report;

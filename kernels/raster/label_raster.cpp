@@ -162,7 +162,6 @@ void LabelRaster::count_reference(const uint8_t* mask, int& labelled, int& overl
   }
 }
 
-
 void LabelRaster::count_not_in_reference(const LabelRaster& other, const uint8_t* mask, int& added,
                                          int& overlap) const noexcept {
   added = 0;
