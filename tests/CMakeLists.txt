@@ -49,8 +49,11 @@ endif()
 
 # Heap allocations counted from outside the process (issue 7): an LD_PRELOAD
 # shim counts every malloc/calloc/realloc/aligned_alloc/posix_memalign/memalign
-# and operator new of `handcap bench`, for 300 and 900 replayed frames with the
-# same pre-render; the difference must stay a small constant. Not under the
+# and operator new of `handcap bench` from main on, for 300 and 900 replayed
+# frames with the same pre-render; the difference must stay a small constant
+# (the JSON report's number formatting moves it by one or two). What libraries
+# allocate while they load is left out: libhwy calibrates its timer then, and
+# the count varies by hundreds with the machine's load. Not under the
 # sanitizers (they interpose the allocator themselves) nor under an emulator
 # (LD_PRELOAD would reach qemu, not the program).
 if(NOT HANDCAP_SANITIZE AND NOT (CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR))
@@ -59,7 +62,7 @@ if(NOT HANDCAP_SANITIZE AND NOT (CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_E
   set_target_properties(handcap_alloc_count PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   add_test(NAME AllocCount.BenchAllocationsDoNotGrowWithTheFrameCount
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/alloc_count/check_alloc_growth.sh
-            $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_alloc_count> 300 900 100)
+            $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_alloc_count> 300 900 20)
   # About 12 s on 2 cores (both runs): not labelled slow.
   set_tests_properties(AllocCount.BenchAllocationsDoNotGrowWithTheFrameCount PROPERTIES TIMEOUT 900)
   add_dependencies(handcap_tests handcap_alloc_count)
