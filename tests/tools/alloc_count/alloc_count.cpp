@@ -75,9 +75,8 @@ void count(Counter c, size_t size) {
 
 // Call sites (HANDCAP_ALLOC_COUNT_SITES=path) of the operator new calls made
 // from main on: the first kSiteFrames return addresses above operator new, hashed into a fixed open-addressing table, and
-// written at exit as "count object+offset ..." lines for addr2line. glibc's
-// backtrace() is warmed up once in resolve() (its first call loads libgcc_s);
-// a thread that is already inside backtrace() is not traced again.
+// written at exit as "count object+offset ..." lines for addr2line. A thread
+// that is already inside backtrace() is not traced again.
 constexpr int kSiteFrames = 6;
 constexpr int kSiteSlots = 8192;
 struct Site {
@@ -161,14 +160,6 @@ void resolve() {
   real.op_new_array_aligned_nothrow = next<NewAlignedNothrowFn>("_ZnamSt11align_val_tRKSt9nothrow_t");
   real.malloc = next<MallocFn>("malloc");  // last: it marks the table complete
   resolving = false;
-  const char* site_path = std::getenv("HANDCAP_ALLOC_COUNT_SITES");
-  if (site_path && *site_path) {
-    void* warm[2];
-    in_trace = 1;
-    ::backtrace(warm, 2);
-    in_trace = 0;
-    trace_sites = true;
-  }
 }
 
 void put_number(char*& p, uint64_t v) {
@@ -260,6 +251,14 @@ using MainFn = int (*)(int, char**, char**);
 MainFn real_main = nullptr;
 
 int counted_main(int argc, char** argv, char** envp) {
+  // Sites are traced from here on, once libc is fully up (the first
+  // backtrace() loads libgcc_s: before main, not counted).
+  const char* site_path = std::getenv("HANDCAP_ALLOC_COUNT_SITES");
+  if (site_path && *site_path) {
+    void* warm[2];
+    ::backtrace(warm, 2);
+    trace_sites = true;
+  }
   phase.store(1);
   return real_main(argc, argv, envp);
 }
