@@ -33,7 +33,8 @@ struct TrackerCliOptions {
     sub.add_option("--iterations", iterations, "Divide-and-conquer passes per frame")->capture_default_str()->check(CLI::Range(1, 8));
     sub.add_flag("--no-refine", no_refine, "Skip the joint-space refinement (the paper's method alone)");
     sub.add_option("--space", space_path, "Configuration space (space.json from learn-space; default: the shipped one)");
-    sub.add_option("--param", params, "Set a tracker parameter NAME=VALUE (repeatable; `handcap params` lists them)");
+    sub.add_option("--param", params, "Set a tracker parameter NAME=VALUE (repeatable; `handcap params` lists them)")
+        ->check(CLI::Validator([](std::string& text) { return tracker_param_error(text); }, "NAME=VALUE"));
   }
 
   // Default sample counts: the paper's baselines use 5000 (random) and 3000

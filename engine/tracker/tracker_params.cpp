@@ -4,6 +4,8 @@
 #include <cmath>
 #include <functional>
 
+#include <fmt/format.h>
+
 #include "platform/errors.hpp"
 
 namespace handcap {
@@ -102,7 +104,7 @@ bool set_tracker_param(TrackerParams& params, std::string_view name, double valu
   for (const auto& e : entries()) {
     if (name != e.name) continue;
     if (!(value >= e.lo && value <= e.hi)) {
-      if (why) *why = "out of range [" + std::to_string(e.lo) + ", " + std::to_string(e.hi) + "]";
+      if (why) *why = fmt::format("out of range [{:g}, {:g}]", e.lo, e.hi);
       return false;
     }
     if (e.ref)
@@ -115,17 +117,34 @@ bool set_tracker_param(TrackerParams& params, std::string_view name, double valu
   return false;
 }
 
-void apply_tracker_param(TrackerParams& params, const std::string& assignment) {
+namespace {
+
+// Splits and checks "NAME=VALUE"; on success sets `params` (when not null)
+// and returns "", else returns what is wrong.
+std::string parse_tracker_param(TrackerParams* params, const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos) throw InputError("--param " + assignment + ": expected NAME=VALUE");
+  if (eq == std::string::npos) return "expected NAME=VALUE";
   const std::string name = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
   double v = 0;
   const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || p != text.data() + text.size())
-    throw InputError("--param " + assignment + ": not a number");
+  if (text.empty() || ec != std::errc() || p != text.data() + text.size()) return "not a number";
+  TrackerParams scratch;
   std::string why;
-  if (!set_tracker_param(params, name, v, &why)) throw InputError("--param " + assignment + ": " + why);
+  if (!set_tracker_param(params ? *params : scratch, name, v, &why)) return why;
+  return {};
+}
+
+}  // namespace
+
+std::string tracker_param_error(const std::string& assignment) {
+  const std::string why = parse_tracker_param(nullptr, assignment);
+  return why.empty() ? why : assignment + ": " + why;
+}
+
+void apply_tracker_param(TrackerParams& params, const std::string& assignment) {
+  const std::string why = parse_tracker_param(&params, assignment);
+  if (!why.empty()) throw InputError("--param " + assignment + ": " + why);
 }
 
 std::vector<TrackerParamInfo> list_tracker_params(const TrackerParams& params) {

@@ -21,6 +21,9 @@ struct TrackerParamInfo {
 bool set_tracker_param(TrackerParams& params, std::string_view name, double value, std::string* why = nullptr);
 // Parses "NAME=VALUE"; throws InputError naming the problem.
 void apply_tracker_param(TrackerParams& params, const std::string& assignment);
+// What apply_tracker_param would reject in `assignment` ("" when nothing):
+// the command line checks --param with it while parsing (exit code 2).
+std::string tracker_param_error(const std::string& assignment);
 std::vector<TrackerParamInfo> list_tracker_params(const TrackerParams& params);
 
 }  // namespace handcap

@@ -256,5 +256,21 @@ TEST(CliFaults, SigintAndSigtermDuringBenchExit130WithTheFiguresSoFar) {
   }
 }
 
+
+// --param is checked while the command line is parsed: a bad one is a usage
+// error (exit 2) naming the assignment, before any input is opened.
+TEST(CliTrack, BadParamIsAUsageErrorNamingIt) {
+  test::TempDir d;
+  const std::string base = "track " + quoted(d.file("none")) + " --out " + quoted(d.file("a.csv")) + " --param ";
+  std::string err;
+  for (const std::string bad : {"particles=0", "no_such_parameter=1", "particles=abc", "particles", "sigma_e="}) {
+    EXPECT_EQ(test::run_handcap(base + quoted(bad), nullptr, &err), exit_code::kUsage) << bad;
+    EXPECT_NE(err.find("--param: " + bad + ": "), std::string::npos) << err;
+  }
+  EXPECT_NE(err.find("not a number"), std::string::npos) << err;
+  // A good one passes the parser: the missing sequence is then an input error.
+  EXPECT_EQ(test::run_handcap(base + "particles=60", nullptr, &err), exit_code::kInput) << err;
+}
+
 }  // namespace
 }  // namespace handcap
