@@ -4,64 +4,17 @@
 #include <fstream>
 
 #include "engine/io/json_fields.hpp"
+#include "platform/sources/image_list_source.hpp"
 
 namespace handcap {
 
 namespace fs = std::filesystem;
 
+// One grammar for frame patterns, the image-list source's (the sequence's
+// "frames" is read by it).
 std::optional<std::string> check_frame_pattern(std::string_view pattern) {
-  int conversions = 0;
-  for (size_t i = 0; i < pattern.size(); ++i) {
-    if (pattern[i] != '%') continue;
-    ++i;
-    if (i < pattern.size() && pattern[i] == '%') continue;
-    if (i < pattern.size() && pattern[i] == '0') ++i;
-    int width_digits = 0;
-    while (i < pattern.size() && pattern[i] >= '0' && pattern[i] <= '9') {
-      ++i;
-      if (++width_digits > 2) return "field width too large";
-    }
-    if (i >= pattern.size() || (pattern[i] != 'd' && pattern[i] != 'i' && pattern[i] != 'u'))
-      return "only %d, %0Nd, %i, %u conversions are allowed";
-    ++conversions;
-  }
-  if (conversions != 1) return "must contain exactly one integer conversion such as %06d";
+  if (const char* why = platform::frame_pattern_error(std::string(pattern))) return std::string(why);
   return std::nullopt;
-}
-
-std::string format_frame_pattern(std::string_view pattern, long long index) {
-  std::string out;
-  for (size_t i = 0; i < pattern.size(); ++i) {
-    if (pattern[i] != '%') {
-      out.push_back(pattern[i]);
-      continue;
-    }
-    ++i;
-    if (pattern[i] == '%') {
-      out.push_back('%');
-      continue;
-    }
-    bool zero = false;
-    if (pattern[i] == '0') {
-      zero = true;
-      ++i;
-    }
-    int width = 0;
-    while (pattern[i] >= '0' && pattern[i] <= '9') width = width * 10 + (pattern[i++] - '0');
-    std::string num = std::to_string(index);
-    const bool negative = !num.empty() && num[0] == '-';
-    if (negative) num.erase(0, 1);
-    const int pad = width - static_cast<int>(num.size()) - (negative ? 1 : 0);
-    if (pad > 0) {
-      if (zero)
-        num.insert(0, static_cast<size_t>(pad), '0');
-      else
-        out.append(static_cast<size_t>(pad), ' ');
-    }
-    if (negative) out.push_back('-');
-    out += num;
-  }
-  return out;
 }
 
 std::string SequenceSpec::path_of(const std::string& relative) const {
@@ -69,7 +22,7 @@ std::string SequenceSpec::path_of(const std::string& relative) const {
   return (fs::path(dir) / relative).string();
 }
 
-std::string SequenceSpec::frame_path(int index) const { return path_of(format_frame_pattern(frames_pattern, index)); }
+std::string SequenceSpec::frame_path(int index) const { return path_of(platform::format_frame_index(frames_pattern, index)); }
 
 namespace {
 

@@ -25,9 +25,9 @@ inline constexpr int kMaxSequenceFrames = 10'000'000;
 
 // Checks that `pattern` holds exactly one integer conversion (%d, %05d, %i, %u)
 // and otherwise only literal text and %%. Returns the reason when it does not.
+// The grammar is the image-list source's (platform::frame_pattern_error);
+// platform::format_frame_index formats a checked pattern.
 std::optional<std::string> check_frame_pattern(std::string_view pattern);
-// Formats the validated pattern for one index.
-std::string format_frame_pattern(std::string_view pattern, long long index);
 
 // `path` is the folder or the sequence.json inside it. Throws FormatError.
 SequenceSpec read_sequence_json(const std::string& path);

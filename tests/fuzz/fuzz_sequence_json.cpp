@@ -17,9 +17,7 @@
 namespace {
 
 void check_pattern(const std::string& pattern, long long index) {
-  const std::string ours = handcap::format_frame_pattern(pattern, index);
-  if (ours != handcap::platform::format_frame_index(pattern, index))
-    handcap::fuzz::finding("engine and platform format the frame pattern differently", pattern);
+  const std::string ours = handcap::platform::format_frame_index(pattern, index);
   char buf[8192];
   const int n = std::snprintf(buf, sizeof buf, pattern.c_str(), static_cast<int>(index));
   if (n >= 0 && static_cast<size_t>(n) < sizeof buf && ours != std::string_view(buf, static_cast<size_t>(n)))
@@ -45,7 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     fuzz::finding("neither frames nor video", text);
   if (spec.hand.empty() || spec.init.empty()) fuzz::finding("hand or init empty", text);
   if (!spec.frames_pattern.empty()) {
-    // The same acceptance rule on both sides (the frame sources open "dir:" specs with theirs).
+    // One acceptance rule: sequence.json checks its pattern with the frame sources' grammar.
     if (platform::frame_pattern_error(spec.frames_pattern) != nullptr)
       fuzz::finding("the frame sources refuse a pattern sequence.json accepts", spec.frames_pattern);
     check_pattern(spec.frames_pattern, 0);

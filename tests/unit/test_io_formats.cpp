@@ -10,6 +10,7 @@
 #include "engine/io/hand_json.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
+#include "platform/sources/image_list_source.hpp"
 #include "tests/support/test_support.hpp"
 
 using namespace handcap;
@@ -203,8 +204,9 @@ TEST(SequenceJson, ParsesAndFormatsFramePaths) {
   EXPECT_EQ(spec.count, 200);
   EXPECT_EQ(spec.frame_path(12), "/data/seq/frames/000012.png");
   EXPECT_EQ(spec.path_of(spec.truth), "/data/seq/truth.csv");
-  EXPECT_EQ(format_frame_pattern("img%d_%%.png", 7), "img7_%.png");
-  EXPECT_EQ(format_frame_pattern("%4d", 7), "   7");
+  EXPECT_EQ(platform::format_frame_index("img%d_%%.png", 7), "img7_%.png");
+  EXPECT_EQ(platform::format_frame_index("%4d", 7), "   7");
+  EXPECT_EQ(platform::format_frame_index("%06d", -5), "-00005");
 }
 
 TEST(SequenceJson, RejectsMalformed) {
