@@ -119,32 +119,31 @@ bool set_tracker_param(TrackerParams& params, std::string_view name, double valu
 
 namespace {
 
-// Splits and checks "NAME=VALUE"; on success sets `params` (when not null)
-// and returns "", else returns what is wrong.
-std::string parse_tracker_param(TrackerParams* params, const std::string& assignment) {
+// Parses "NAME=VALUE" into `params`: "" when it applies, else
+// "NAME=VALUE: what is wrong" (`params` then unchanged).
+std::string assign_tracker_param(TrackerParams& params, const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos) return "expected NAME=VALUE";
+  if (eq == std::string::npos) return assignment + ": expected NAME=VALUE";
   const std::string name = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
   double v = 0;
   const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (text.empty() || ec != std::errc() || p != text.data() + text.size()) return "not a number";
-  TrackerParams scratch;
+  if (ec != std::errc() || p != text.data() + text.size()) return assignment + ": not a number";
   std::string why;
-  if (!set_tracker_param(params ? *params : scratch, name, v, &why)) return why;
+  if (!set_tracker_param(params, name, v, &why)) return assignment + ": " + why;
   return {};
 }
 
 }  // namespace
 
 std::string tracker_param_error(const std::string& assignment) {
-  const std::string why = parse_tracker_param(nullptr, assignment);
-  return why.empty() ? why : assignment + ": " + why;
+  TrackerParams scratch;  // the ranges do not depend on the other values
+  return assign_tracker_param(scratch, assignment);
 }
 
 void apply_tracker_param(TrackerParams& params, const std::string& assignment) {
-  const std::string why = parse_tracker_param(&params, assignment);
-  if (!why.empty()) throw InputError("--param " + assignment + ": " + why);
+  const std::string why = assign_tracker_param(params, assignment);
+  if (!why.empty()) throw InputError("--param " + why);
 }
 
 std::vector<TrackerParamInfo> list_tracker_params(const TrackerParams& params) {

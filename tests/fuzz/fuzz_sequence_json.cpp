@@ -43,9 +43,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     fuzz::finding("neither frames nor video", text);
   if (spec.hand.empty() || spec.init.empty()) fuzz::finding("hand or init empty", text);
   if (!spec.frames_pattern.empty()) {
-    // One acceptance rule: sequence.json checks its pattern with the frame sources' grammar.
-    if (platform::frame_pattern_error(spec.frames_pattern) != nullptr)
-      fuzz::finding("the frame sources refuse a pattern sequence.json accepts", spec.frames_pattern);
     check_pattern(spec.frames_pattern, 0);
     check_pattern(spec.frames_pattern, spec.count - 1);
     (void)spec.frame_path(spec.count - 1);

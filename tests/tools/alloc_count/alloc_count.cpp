@@ -61,8 +61,9 @@ constexpr const char* kNames[kCounters] = {"malloc", "calloc", "realloc", "align
 // Phase 0: loading, before main (shared-library and static constructors).
 // Phase 1: from main on, exit included. Only phase 1 is the program's own
 // doing: some libraries calibrate themselves at load time and allocate a
-// number of times that depends on the machine's load (libhwy's timer
-// resolution: 500 +- 200 allocations), which would drown a per-frame count.
+// number of times that depends on the machine's load (libhwy measuring its
+// timer: about 500 allocations, a few hundred more on a loaded machine),
+// which would drown a per-frame count.
 std::atomic<int> phase{0};
 std::atomic<uint64_t> counts[2][kCounters];
 std::atomic<uint64_t> bytes[2];
@@ -74,9 +75,11 @@ void count(Counter c, size_t size) {
 }
 
 // Call sites (HANDCAP_ALLOC_COUNT_SITES=path) of the operator new calls made
-// from main on: the first kSiteFrames return addresses above operator new, hashed into a fixed open-addressing table, and
-// written at exit as "count object+offset ..." lines for addr2line. A thread
-// that is already inside backtrace() is not traced again.
+// from main on: the first kSiteFrames return addresses above operator new,
+// hashed into a fixed open-addressing table, and written at exit as
+// "count object+offset ..." lines for addr2line (a full table drops sites:
+// `sites_lost` in the counts). A thread already inside backtrace() is not
+// traced again.
 constexpr int kSiteFrames = 6;
 constexpr int kSiteSlots = 8192;
 struct Site {
@@ -86,11 +89,11 @@ struct Site {
 };
 Site sites[kSiteSlots];
 std::atomic<uint64_t> sites_lost{0};
-bool trace_sites = false;
+std::atomic<bool> trace_sites{false};
 __thread int in_trace __attribute__((tls_model("initial-exec"))) = 0;
 
 __attribute__((noinline)) void record_site() {
-  if (!trace_sites || in_trace || phase.load(std::memory_order_relaxed) == 0) return;
+  if (!trace_sites.load(std::memory_order_relaxed) || in_trace || phase.load(std::memory_order_relaxed) == 0) return;
   in_trace = 1;
   void* raw[kSiteFrames + 2];
   const int n = ::backtrace(raw, kSiteFrames + 2);
@@ -222,7 +225,7 @@ void report_sites(const char* path) {
 
 __attribute__((destructor)) void report() {
   const char* site_path = std::getenv("HANDCAP_ALLOC_COUNT_SITES");
-  if (trace_sites && site_path && *site_path) report_sites(site_path);
+  if (trace_sites.load() && site_path && *site_path) report_sites(site_path);
   const char* path = std::getenv("HANDCAP_ALLOC_COUNT_OUT");
   if (!path || !*path) return;
   char text[1024];
@@ -240,6 +243,7 @@ __attribute__((destructor)) void report() {
   put_line(p, "bytes", bytes[1].load());
   put_line(p, "before_main", before_main);
   put_line(p, "main_seen", phase.load() == 1 ? 1 : 0);
+  put_line(p, "sites_lost", sites_lost.load());
   const int fd = ::open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) return;
   const ssize_t ignored = ::write(fd, text, static_cast<size_t>(p - text));
