@@ -66,4 +66,16 @@ if(NOT HANDCAP_SANITIZE AND NOT (CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_E
   # About 12 s on 2 cores (both runs): not labelled slow.
   set_tests_properties(AllocCount.BenchAllocationsDoNotGrowWithTheFrameCount PROPERTIES TIMEOUT 900)
   add_dependencies(handcap_tests handcap_alloc_count)
+
+  # A GStreamer plug-in scanner that dies while handcap writes to it (CI's
+  # aarch64 job once died so, exit 141): an LD_PRELOAD shim delays writes to
+  # pipes so the scanner has always gone first. Same conditions as above.
+  add_library(handcap_slow_pipe_write MODULE ${CMAKE_CURRENT_SOURCE_DIR}/tools/slow_pipe_write/slow_pipe_write.cpp)
+  target_link_libraries(handcap_slow_pipe_write PRIVATE handcap_options ${CMAKE_DL_LIBS})
+  set_target_properties(handcap_slow_pipe_write PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  add_test(NAME PlatformVideoPlugin.ADyingGStreamerScannerIsARefusedFileNotASignal
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/slow_pipe_write/check_scanner_death.sh
+            $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_slow_pipe_write>)
+  set_tests_properties(PlatformVideoPlugin.ADyingGStreamerScannerIsARefusedFileNotASignal PROPERTIES TIMEOUT 120)
+  add_dependencies(handcap_tests handcap_slow_pipe_write)
 endif()

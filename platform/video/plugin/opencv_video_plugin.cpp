@@ -1,7 +1,8 @@
 // libhandcap_video.so: video files through OpenCV videoio, FFMPEG backend
 // first, GStreamer as the fallback. Built as a MODULE library (CMake target
 // handcap_video) and loaded by platform/video/video_io.cpp on first use; it
-// links nothing of handcap but the interface header. Compiled with hidden
+// links nothing of handcap but the interface header (and the header-only
+// platform/thread/signal_mask.hpp). Compiled with hidden
 // visibility: the one exported symbol is handcap_video_plugin().
 #include <cmath>
 #include <exception>
@@ -11,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "platform/thread/signal_mask.hpp"
 #include "platform/video/video_plugin_api.hpp"
 
 namespace handcap::platform::video {
@@ -25,6 +27,9 @@ class OpenCvVideoReader final : public VideoReader {
 
   bool open(const std::string& path, VideoInfo& info, std::string& error) override {
     close();
+    // The first GStreamer use runs gst-plugin-scanner over a pipe: a scanner
+    // that dies must not kill the engine with SIGPIPE (signal_mask.hpp).
+    const ScopedSigpipeBlock no_sigpipe;
     for (const int api : kBackends) {
       try {
         if (capture_.open(path, api)) break;
@@ -120,6 +125,7 @@ class OpenCvVideoWriter final : public VideoWriter {
       return false;
     }
     const int fourcc = cv::VideoWriter::fourcc('m', 'p', '4', 'v');
+    const ScopedSigpipeBlock no_sigpipe;  // as in OpenCvVideoReader::open
     for (const int api : kBackends) {
       try {
         if (writer_.open(path, api, fourcc, fps, cv::Size(width, height), true)) break;
