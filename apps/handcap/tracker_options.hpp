@@ -26,7 +26,7 @@ struct TrackerCliOptions {
   void add_to(CLI::App& sub) {
     sub.add_option("--method", method, "Articulation sampler: manifold (the paper's), condensation, random")
         ->capture_default_str()->check(CLI::IsMember({"manifold", "condensation", "random"}));
-    sub.add_option("--particles", particles, "Samples per frame (default: manifold 80, condensation 3000, random 5000)")
+    sub.add_option("--particles", particles, "Samples per frame (default: manifold 40, condensation 3000, random 5000)")
         ->check(CLI::Range(1, 100000));
     sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, 256));
     sub.add_option("--seed", seed, "Random seed (same seed, same output, any thread count)")->capture_default_str();

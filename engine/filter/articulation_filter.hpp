@@ -40,7 +40,7 @@ bool parse_method(const std::string& text, ArticulationMethod& out) noexcept;
 
 struct FilterParams {
   ArticulationMethod method = ArticulationMethod::kManifold;
-  int particles = 80;  // measured best for accuracy within the latency budget (docs/tuning.md)
+  int particles = 40;  // measured best for accuracy within the latency budget (docs/tuning.md)
   double sigma_s = 0.12;            // eq. 4: spread along the manifold (fraction of b_i b_j)
   double walk_scale = 0.35;         // eq. 6: Sigma = walk_scale^2 diag(PCA variances)
   double basis_radius = 0.06;       // |s_t| or |1 - s_t| below this: "at a basis state"

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <span>
+#include <utility>
 
 #include <tbb/parallel_for.h>
 
@@ -85,78 +87,116 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
     dst[joint_index(finger, kFlex2)] = std::clamp(f2, lim[kFlex2].lo, lim[kFlex2].hi);
     dst[joint_index(finger, kFlex3)] = std::clamp(f3, lim[kFlex3].lo, lim[kFlex3].hi);
   };
-  if (multi_start) {
-    JointAngles best_j = j;
-    auto try_start = [&](const JointAngles& cand) {
-      if (improves(cand)) best_j = cand;
+  // Pattern search (coordinate steps, coarse to fine) from `x`, whose
+  // objective is `best` on entry; both improved in place.
+  auto pattern_search = [&](JointAngles& x) {
+    for (size_t level = static_cast<size_t>(first_level); level < params_.steps_deg.size(); ++level) {
+      const double step = params_.steps_deg[level];
+      for (int sweep = 0; sweep < params_.sweeps_per_step; ++sweep) {
+        bool improved = false;
+        for (int slot_j = 0; slot_j < kJointsPerFinger; ++slot_j) {
+          if (slot_j == kAbd && !params_.abduction) continue;
+          const int k = joint_index(finger, slot_j);
+          const double base = x[k];
+          double best_value = base;
+          for (const double delta : {step, -step}) {
+            const double v = std::clamp(base + delta, lim[slot_j].lo, lim[slot_j].hi);
+            if (v == base) continue;
+            x[k] = v;
+            if (improves(x)) {
+              best_value = v;
+              improved = true;
+            }
+          }
+          x[k] = best_value;
+        }
+        if (finger == kThumb && params_.abduction) {
+          // Diagonal moves of the CMC (flexion, abduction): the two turn the
+          // thumb's first segment about nearly the same image direction, so a
+          // move along one axis alone often loses where a joint move gains.
+          const int kf = joint_index(finger, kFlex1), ka = joint_index(finger, kAbd);
+          const double base_f = x[kf], base_a = x[ka];
+          double best_f = base_f, best_a = base_a;
+          for (const double df : {step, -step})
+            for (const double da : {step, -step}) {
+              const double vf = std::clamp(base_f + df, lim[kFlex1].lo, lim[kFlex1].hi);
+              const double va = std::clamp(base_a + da, lim[kAbd].lo, lim[kAbd].hi);
+              if (vf == base_f || va == base_a) continue;
+              x[kf] = vf;
+              x[ka] = va;
+              if (improves(x)) {
+                best_f = vf;
+                best_a = va;
+                improved = true;
+              }
+            }
+          x[kf] = best_f;
+          x[ka] = best_a;
+        }
+        if (!improved) break;
+      }
+    }
+  };
+  if (!multi_start) {
+    pattern_search(j);
+  } else {
+    // Every start is scored; the `refined_starts` best are each searched
+    // from, and the best result is kept. A start that scores below the
+    // current estimate can still lead to a better optimum (the hook of a
+    // finger whose PIP is half way there scores below an MCP flexion of the
+    // same projected length until the PIP is close).
+    struct Start {
+      JointAngles x;
+      double score;
     };
+    std::array<Start, 2 + 2 * kFingerStarts.size()> cands;
+    size_t n = 0;
+    auto add = [&](const JointAngles& x) {
+      cands[n].x = x;
+      cands[n].score = objective(x);
+      ++evals;
+      ++n;
+    };
+    cands[n++] = {j, best};
     if (previous) {
       JointAngles c = j;
       set_finger(c, (*previous)[joint_index(finger, kFlex1)], (*previous)[joint_index(finger, kAbd)],
                  (*previous)[joint_index(finger, kFlex2)], (*previous)[joint_index(finger, kFlex3)]);
-      try_start(c);
+      add(c);
     }
     const std::span<const FingerStart> starts =
         finger == kThumb ? std::span<const FingerStart>(kThumbStarts) : std::span<const FingerStart>(kFingerStarts);
     for (const auto& s : starts) {
       JointAngles c = j;
       set_finger(c, s.flex1, j[joint_index(finger, kAbd)], s.flex2, s.flex3);
-      try_start(c);
+      add(c);
       // The thumb's CMC abduction moves the whole thumb as its flexion does;
       // a wrong abduction kept from the start traps every start (measured:
       // CMC stuck at its flexion limit with the abduction 15 degrees off).
       if (finger == kThumb && j[joint_index(finger, kAbd)] != kThumbStartAbduction) {
         set_finger(c, s.flex1, kThumbStartAbduction, s.flex2, s.flex3);
-        try_start(c);
+        add(c);
       }
     }
+    // Best first; ties keep the listed order (the estimate first). An
+    // insertion sort: at most 16 entries, and std::stable_sort would
+    // allocate its buffer on every call (the hot path allocates nothing).
+    for (size_t i = 1; i < n; ++i)
+      for (size_t k = i; k > 0 && cands[k].score > cands[k - 1].score; --k) std::swap(cands[k], cands[k - 1]);
+    const size_t searched = std::min(n, static_cast<size_t>(std::max(1, params_.refined_starts)));
+    double best_overall = -std::numeric_limits<double>::infinity();
+    JointAngles best_j = j;
+    for (size_t i = 0; i < searched; ++i) {
+      JointAngles x = cands[i].x;
+      best = cands[i].score;
+      pattern_search(x);
+      if (best > best_overall) {
+        best_overall = best;
+        best_j = x;
+      }
+    }
+    best = best_overall;
     j = best_j;
-  }
-  for (size_t level = static_cast<size_t>(first_level); level < params_.steps_deg.size(); ++level) {
-    const double step = params_.steps_deg[level];
-    for (int sweep = 0; sweep < params_.sweeps_per_step; ++sweep) {
-      bool improved = false;
-      for (int slot_j = 0; slot_j < kJointsPerFinger; ++slot_j) {
-        if (slot_j == kAbd && !params_.abduction) continue;
-        const int k = joint_index(finger, slot_j);
-        const double base = j[k];
-        double best_value = base;
-        for (const double delta : {step, -step}) {
-          const double v = std::clamp(base + delta, lim[slot_j].lo, lim[slot_j].hi);
-          if (v == base) continue;
-          j[k] = v;
-          if (improves(j)) {
-            best_value = v;
-            improved = true;
-          }
-        }
-        j[k] = best_value;
-      }
-      if (finger == kThumb && params_.abduction) {
-        // Diagonal moves of the CMC (flexion, abduction): the two turn the
-        // thumb's first segment about nearly the same image direction, so a
-        // move along one axis alone often loses where a joint move gains.
-        const int kf = joint_index(finger, kFlex1), ka = joint_index(finger, kAbd);
-        const double base_f = j[kf], base_a = j[ka];
-        double best_f = base_f, best_a = base_a;
-        for (const double df : {step, -step})
-          for (const double da : {step, -step}) {
-            const double vf = std::clamp(base_f + df, lim[kFlex1].lo, lim[kFlex1].hi);
-            const double va = std::clamp(base_a + da, lim[kAbd].lo, lim[kAbd].hi);
-            if (vf == base_f || va == base_a) continue;
-            j[kf] = vf;
-            j[ka] = va;
-            if (improves(j)) {
-              best_f = vf;
-              best_a = va;
-              improved = true;
-            }
-          }
-        j[kf] = best_f;
-        j[ka] = best_a;
-      }
-      if (!improved) break;
-    }
   }
   for (int s = 0; s < kJointsPerFinger; ++s) out[s] = j[joint_index(finger, s)];
   return evals;

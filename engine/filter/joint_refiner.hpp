@@ -24,6 +24,9 @@ namespace handcap {
 struct JointRefineParams {
   bool enabled = true;
   bool multi_start = true;
+  // How many of the best-scoring starts each get the pattern search (1: the
+  // best start only).
+  int refined_starts = 3;
   std::array<double, 4> steps_deg = {8.0, 4.0, 2.0, 1.0};  // pattern sizes, coarse to fine
   int sweeps_per_step = 1;
   bool abduction = true;  // also refine abduction

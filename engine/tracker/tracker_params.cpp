@@ -46,6 +46,8 @@ const std::vector<Entry>& entries() {
             &FilterParams::random_search_scale),
       int_field("particles", "samples per frame", 1, 100000, [](TrackerParams& p) -> int& { return p.filter.particles; }),
       int_field("iterations", "divide-and-conquer passes per frame", 1, 8, [](TrackerParams& p) -> int& { return p.iterations; }),
+      int_field("refined_starts", "refinement: the best N start postures are each searched from", 1, 16,
+                [](TrackerParams& p) -> int& { return p.refine.refined_starts; }),
       int_field("points_per_lateral", "likelihood sample points per patch lateral", 1, 16,
                 [](TrackerParams& p) -> int& { return p.likelihood.points_per_lateral; }),
       int_field("points_per_tip", "likelihood sample points per fingertip edge", 0, 8,

@@ -469,3 +469,44 @@ TEST(FilterJointRefiner, RefinesPerturbedFingersAndIgnoresTheThreadCount) {
     EXPECT_LE(a[k], lim.hi);
   }
 }
+
+TEST(FilterJointRefiner, SearchingFromTheBestThreeStartsFindsAHookTheBestStartMisses) {
+  // docs/tuning.md, "the three best starts refined": a ring finger half way
+  // into a hook (MCP 2, PIP 60, DIP 40) estimated as an MCP flexion of about
+  // the same projected length. Every start is scored before any search; the
+  // hooked one only wins after the search has moved its PIP.
+  Scene sc;
+  JointAngles truth = clamp_to_limits(sc.model, test::named_posture("open"));
+  truth[joint_index(kRing, kFlex1)] = 2.0;
+  truth[joint_index(kRing, kFlex2)] = 60.0;
+  truth[joint_index(kRing, kFlex3)] = 40.0;
+  sc.show(truth, 81);
+  JointAngles start = truth;
+  start[joint_index(kRing, kFlex1)] = 30.0;
+  start[joint_index(kRing, kFlex2)] = 42.0;
+  start[joint_index(kRing, kFlex3)] = 28.0;
+  auto ring_error = [&](const JointAngles& j) {
+    double e = 0.0;
+    for (const int s : {kFlex1, kFlex2, kFlex3}) e += std::fabs(j[joint_index(kRing, s)] - truth[joint_index(kRing, s)]);
+    return e / 3.0;
+  };
+  auto refined = [&](int starts) {
+    JointRefineParams params;
+    params.refined_starts = starts;
+    JointRefiner refiner;
+    refiner.configure(sc.model, &sc.like, nullptr, params);
+    JointAngles j = start;
+    refiner.refine(sc.pose, j, nullptr, true, 0);
+    return j;
+  };
+  const JointAngles one = refined(1), three = refined(3);
+  std::printf("ring finger error: start %.1f, 1 start searched %.1f (%.0f %.0f %.0f), 3 starts searched %.1f (%.0f %.0f %.0f) deg\n",
+              ring_error(start), ring_error(one), one[joint_index(kRing, kFlex1)], one[joint_index(kRing, kFlex2)],
+              one[joint_index(kRing, kFlex3)], ring_error(three), three[joint_index(kRing, kFlex1)],
+              three[joint_index(kRing, kFlex2)], three[joint_index(kRing, kFlex3)]);
+  // Measured: 19.3 deg at the start; one start searched ends hyperextended
+  // at the MCP (-10 76 56, 14.7 deg off), three end at 8 53 37 (5.3 deg).
+  EXPECT_GT(ring_error(one), 10.0);
+  EXPECT_LT(ring_error(three), 7.0);
+  EXPECT_GT(sc.like.evaluate(sc.pose, three, 0).total, sc.like.evaluate(sc.pose, one, 0).total);
+}
