@@ -7,8 +7,10 @@
 // sample points (the silhouette terms stay global):
 //   1. multi-start: the finger as the filter estimated it, as it was in the
 //      previous frame, and in the per-finger versions of the basis postures
-//      (extended, curled; plus hooked and half-curled), the best one kept;
-//   2. a pattern search (coordinate steps, coarse to fine) from there.
+//      (extended, curled; plus hooked and half-curled), each scored;
+//   2. a pattern search (coordinate steps, coarse to fine) from each of the
+//      `refined_starts` best, the best result kept (docs/tuning.md: a start
+//      that scores lower may lead to the better optimum).
 // Fingers are refined independently from the same starting hand (Jacobi
 // style), in parallel, so the result does not depend on the thread count.
 #pragma once
