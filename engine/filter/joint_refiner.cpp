@@ -23,6 +23,9 @@ constexpr std::array<FingerStart, 7> kFingerStarts = {
     {{0, 0, 0}, {80, 95, 63}, {0, 90, 60}, {40, 50, 33}, {60, 75, 50}, {20, 25, 17}, {0, 45, 30}}};
 constexpr std::array<FingerStart, 4> kThumbStarts = {{{0, 0, 0}, {40, 40, 35}, {0, 45, 55}, {20, 20, 20}}};
 constexpr double kThumbStartAbduction = 10.0;  // the second abduction tried with each thumb start
+// Starts scored per finger: the estimate, the previous frame, and the start
+// postures (each thumb start twice, at its own and at kThumbStartAbduction).
+constexpr size_t kMaxStarts = 2 + std::max(kFingerStarts.size(), 2 * kThumbStarts.size());
 
 }  // namespace
 
@@ -149,7 +152,7 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
       JointAngles x;
       double score;
     };
-    std::array<Start, 2 + 2 * kFingerStarts.size()> cands;
+    std::array<Start, kMaxStarts> cands;
     size_t n = 0;
     auto add = [&](const JointAngles& x) {
       cands[n].x = x;
@@ -179,7 +182,7 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
       }
     }
     // Best first; ties keep the listed order (the estimate first). An
-    // insertion sort: at most 16 entries, and std::stable_sort would
+    // insertion sort: at most kMaxStarts (10) entries, and std::stable_sort would
     // allocate its buffer on every call (the hot path allocates nothing).
     for (size_t i = 1; i < n; ++i)
       for (size_t k = i; k > 0 && cands[k].score > cands[k - 1].score; --k) std::swap(cands[k], cands[k - 1]);
