@@ -39,7 +39,7 @@ void JointRefiner::configure(const HandModel& model, HandLikelihood* likelihood,
 }
 
 int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, const JointAngles* previous, int finger,
-                                int slot, bool multi_start, int first_level,
+                                int slot, bool multi_start, int first_level, int searched_starts,
                                 std::array<double, kJointsPerFinger>& out) noexcept {
   JointAngles j = start;
   const auto& lim = model_->fingers[finger].limits;
@@ -186,7 +186,7 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
     // allocate its buffer on every call (the hot path allocates nothing).
     for (size_t i = 1; i < n; ++i)
       for (size_t k = i; k > 0 && cands[k].score > cands[k - 1].score; --k) std::swap(cands[k], cands[k - 1]);
-    const size_t searched = std::min(n, static_cast<size_t>(std::max(1, params_.refined_starts)));
+    const size_t searched = std::min(n, static_cast<size_t>(std::max(1, searched_starts)));
     double best_overall = -std::numeric_limits<double>::infinity();
     JointAngles best_j = j;
     for (size_t i = 0; i < searched; ++i) {
@@ -206,18 +206,19 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
 }
 
 int JointRefiner::refine(const Pose& pose, JointAngles& joints, const JointAngles* previous, bool multi_start,
-                         int fine_levels) noexcept {
+                         int fine_levels, int searched_starts) noexcept {
   if (!params_.enabled) return 0;
   joints = clamp_to_limits(*model_, joints);
   const int levels = static_cast<int>(params_.steps_deg.size());
   const int first_level = fine_levels > 0 ? std::max(0, levels - fine_levels) : 0;
   const bool starts = multi_start && params_.multi_start;
+  const int searched = searched_starts > 0 ? searched_starts : params_.refined_starts;
   std::array<std::array<double, kJointsPerFinger>, kFingers> refined{};
   std::array<int, kFingers> evals{};
   const JointAngles start = joints;
   auto body = [&](int f) {
     const int slot = arena_ ? std::max(0, tbb::this_task_arena::current_thread_index()) : 0;
-    evals[f] = refine_finger(pose, start, previous, f, slot, starts, first_level, refined[f]);
+    evals[f] = refine_finger(pose, start, previous, f, slot, starts, first_level, searched, refined[f]);
   };
   if (arena_) {
     arena_->execute([&] { tbb::parallel_for(0, kFingers, body); });

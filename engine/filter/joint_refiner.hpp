@@ -65,13 +65,15 @@ class JointRefiner {
   // Improves `joints` in place for the given pose (clamped to the model's
   // limits). `previous` (may be null) is another start, e.g. the last frame's
   // result. `steps` limits the pattern search to its last `fine_levels` sizes
-  // (0: all). Returns the number of likelihood evaluations. No allocation.
+  // (0: all). `searched_starts` > 0 overrides JointRefineParams::refined_starts.
+  // Returns the number of likelihood evaluations. No allocation.
   int refine(const Pose& pose, JointAngles& joints, const JointAngles* previous = nullptr, bool multi_start = true,
-             int fine_levels = 0) noexcept;
+             int fine_levels = 0, int searched_starts = 0) noexcept;
 
  private:
   int refine_finger(const Pose& pose, const JointAngles& start, const JointAngles* previous, int finger, int slot,
-                    bool multi_start, int first_level, std::array<double, kJointsPerFinger>& out) noexcept;
+                    bool multi_start, int first_level, int searched_starts,
+                    std::array<double, kJointsPerFinger>& out) noexcept;
   const HandModel* model_ = nullptr;
   HandLikelihood* likelihood_ = nullptr;
   tbb::task_arena* arena_ = nullptr;
