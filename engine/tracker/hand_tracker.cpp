@@ -100,6 +100,7 @@ void HandTracker::begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noe
 }
 
 void HandTracker::pose_step(const kernels::EdgeMaps& maps) noexcept {
+  have_other_branch_ = false;
   if (!frame_has_hand_) return;
   if (given_poses_) {
     // Rows are in frame order; find this frame's (binary search, no allocation).
@@ -128,7 +129,9 @@ void HandTracker::pose_step(const kernels::EdgeMaps& maps) noexcept {
     // keep the branch whose whole-hand likelihood is higher.
     const double a = likelihood_.evaluate(pose_, joints_, 0).total;
     const double b = likelihood_.evaluate(palm_result_.alternative, joints_, 0).total;
-    if (b > a + params_.branch_margin) pose_ = palm_result_.alternative;
+    other_branch_ = palm_result_.alternative;
+    if (b > a + params_.branch_margin) std::swap(pose_, other_branch_);
+    have_other_branch_ = true;
   }
   prediction_ = pose_;  // the next pass starts here
 }
@@ -149,9 +152,33 @@ bool HandTracker::resampling_step() noexcept {
       // posture; later passes polish the previous pass's result for the new pose.
       if (pass_ == 0) {
         joints_ = filter_.estimate().joints;
+        const JointAngles estimate = joints_;
         refiner_.refine(pose_, joints_, &start_joints_, true, 0);
+        if (params_.branch_by_refinement) refine_other_branch(estimate);
+        if (params_.keep_better_pass) {
+          best_pose_ = pose_;
+          best_joints_ = joints_;
+          best_pose_ok_ = pose_ok_;
+          best_total_ = likelihood_.evaluate(pose_, joints_, 0).total;
+        }
       } else {
         refiner_.refine(pose_, joints_, &start_joints_, false, 2);
+        if (params_.keep_better_pass) {
+          // The pose with the fingertips as extra points can be worse than the
+          // palm's alone (a tip found on the wrong edge); the pass must earn its place.
+          const double total = likelihood_.evaluate(pose_, joints_, 0).total;
+          if (total < best_total_) {
+            pose_ = best_pose_;
+            joints_ = best_joints_;
+            pose_ok_ = best_pose_ok_;
+            prediction_ = pose_;
+          } else {
+            best_pose_ = pose_;
+            best_joints_ = joints_;
+            best_pose_ok_ = pose_ok_;
+            best_total_ = total;
+          }
+        }
       }
       filter_.set_refined(joints_);
     }
@@ -159,6 +186,23 @@ bool HandTracker::resampling_step() noexcept {
   }
   ++pass_;
   return frame_has_hand_ && pass_ < params_.iterations;
+}
+
+void HandTracker::refine_other_branch(const JointAngles& estimate) noexcept {
+  if (!have_other_branch_ || rotation_angle_between_deg(pose_.R, other_branch_.R) <= params_.branch_refine_min_deg)
+    return;
+  // The multi-start refinement from the same filter estimate, for the other
+  // branch (docs/tuning.md, "Both tilt branches refined": over 20 synthetic
+  // seeds the 3-D rotation error falls from 2.78 to about 1.1 deg).
+  JointAngles other = estimate;
+  refiner_.refine(other_branch_, other, &start_joints_, true, 0, params_.branch_refined_starts);
+  const double kept = likelihood_.evaluate(pose_, joints_, 0).total;
+  const double alt = likelihood_.evaluate(other_branch_, other, 0).total;
+  if (alt > kept + params_.branch_margin) {
+    std::swap(pose_, other_branch_);
+    joints_ = other;
+    prediction_ = pose_;  // the next pass starts on the branch kept
+  }
 }
 
 void HandTracker::collect_extra_points() noexcept {

@@ -5,7 +5,10 @@
 //       section 3) plus the fingertip points found by the finger estimate;
 //   (2) finger articulation by sequential Monte Carlo given that pose
 //       (section 4), then the fingertips are found again;
-// iterated a fixed number of times (bounded latency). The steps are exposed
+// iterated a fixed number of times (bounded latency). Beyond the paper: in
+// the first pass the other tilt branch of the palm gets an articulation of
+// its own and the better-scoring branch is kept, and a later pass is kept
+// only if it raises the likelihood (TrackerParams). The steps are exposed
 // one by one so the streaming pipeline can run them as stages (palm pose ->
 // particle weighting -> resampling), and `track()` runs them in order.
 //
@@ -38,6 +41,11 @@ struct TrackerParams {
   FilterParams filter;
   JointRefineParams refine;
   int iterations = 2;             // divide-and-conquer passes per frame (>= 1)
+  // A pass after the first is kept only if it raises the full-hand likelihood
+  // (eq. 8) over the best pass so far; else the frame keeps that pass's pose
+  // and joints (measured: the later pass wins in about a quarter of the
+  // frames; docs/tuning.md).
+  bool keep_better_pass = true;
   bool reweight_later_passes = false;  // passes after the first: re-weight the particles (else refine only)
   double velocity_damping = 0.7;  // constant-velocity prediction of the global pose (0: none)
   double joint_velocity = 0.0;    // constant-velocity prediction of the joint angles (0: none; measured: it amplifies noise)
@@ -49,6 +57,15 @@ struct TrackerParams {
   int search_after_lost = 3;
   bool branch_by_likelihood = true;  // tilt ambiguity: compare both branches with the full-hand likelihood
   double branch_margin = 0.0;     // nats the other branch must win by
+  // Beyond the paper: after the first pass's refinement the other tilt branch
+  // gets a refinement of its own, and the branch whose refined hand scores
+  // higher is kept (fingers fitted to one branch make that branch win the
+  // plain comparison above). Off when the branches are closer than
+  // branch_refine_min_deg (they then project almost alike) or when
+  // branch_by_likelihood is off.
+  bool branch_by_refinement = true;
+  double branch_refine_min_deg = 5.0;
+  int branch_refined_starts = 1;  // refined starts of the other branch's refinement (JointRefineParams::refined_starts)
 };
 
 enum class TrackStatus : uint8_t {
@@ -125,6 +142,10 @@ class HandTracker {
   void begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept;  // prepare + predict
   void finish_frame(FrameResult& out) noexcept;
   void collect_extra_points() noexcept;
+  // After the first pass's refinement: refines `estimate` (the filter's) for
+  // the other tilt branch and keeps that branch and its joints if they score
+  // higher (TrackerParams::branch_by_refinement).
+  void refine_other_branch(const JointAngles& estimate) noexcept;
   void run_passes(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
   TrackStatus search(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
   // Silhouette IoU of an estimate (its log-likelihood too).
@@ -154,6 +175,15 @@ class HandTracker {
   std::array<ExtraPoint, kFingers> extra_{};
   int n_extra_ = 0;
   PoseResult palm_result_;
+  // The tilt branch the pose step did not keep (valid while have_other_branch_:
+  // this pass's pose came from the palm, not from a given pose or a failure).
+  Pose other_branch_;
+  // The best pass of this frame so far (TrackerParams::keep_better_pass).
+  Pose best_pose_;
+  JointAngles best_joints_{};
+  bool best_pose_ok_ = true;
+  double best_total_ = 0.0;
+  bool have_other_branch_ = false;
   HandFinder finder_;
   int lost_run_ = 0;
   bool have_good_ = false;

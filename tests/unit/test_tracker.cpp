@@ -6,6 +6,7 @@
 // blank frames reported as non-ok rows with tracking recovering after them.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -98,18 +99,18 @@ TEST(HandTracker, TracksASyntheticSequenceFromTheTrueInitialState) {
   const AccuracyReport acc = evaluate_accuracy(model, truth, t.rows);
   EXPECT_EQ(acc.frames, 20);
   EXPECT_EQ(acc.not_ok, 0);
-  // Measured: joints 3.95 deg, keypoints 1.50 px (worst frame 6.61), tx 0.05,
-  // ty 0.11 px, psi 0.05, 3-D rotation 1.67 deg. (Faster finger motion is
-  // followed less well: at this speed some seeds reach 8-10 deg, e.g. a hook
-  // curl that the likelihood scores below an MCP flexion of the same
-  // projected length.)
+  // Measured (x86-64, defaults of 2026-12-17): joints 2.42 deg, keypoints
+  // 0.92 px (worst frame 5.83), tx 0.02, ty 0.05 px, psi 0.02, 3-D rotation
+  // 1.15 deg. (Faster finger motion is followed less well: at this speed
+  // some seeds reach 8-10 deg, e.g. a hook curl that the likelihood scores
+  // below an MCP flexion of the same projected length.)
   // These figures are one trajectory of a chaotic search, not a property of
   // the code: the aarch64 build (FMA, Eigen's NEON kernels, another summation
   // order) differs from x86-64 in the last bit from the first palm fit on,
-  // the refiner's discrete steps then part ways, and the same sequence
-  // measures joints 4.82 deg, keypoints 1.77 px (worst 9.13), 3-D rotation
-  // 4.37 deg there. Over seeds 1-12 the 3-D rotation error spans 0.9-6.6 deg
-  // on x86-64 and 1.2-6.9 deg on aarch64 (mean 2.4 and 2.9).
+  // the refiner's discrete steps then part ways, and with an earlier default
+  // the same sequence measured joints 4.82 deg, keypoints 1.77 px (worst
+  // 9.13), 3-D rotation 4.37 deg there, against 3.95, 1.50 (6.61) and 1.67
+  // on x86-64.
   EXPECT_LT(acc.joints_mean, 5.5);
   EXPECT_LT(acc.keypoints, 2.5);
   EXPECT_LT(worst_kp, 10.0);
@@ -263,4 +264,111 @@ TEST(HandTracker, BlankFramesGiveNoHandRowsAndTrackingRecovers) {
   EXPECT_GT(held_kp, 3.0);
   EXPECT_LT(worst_kp, 2.5);
   EXPECT_LT(worst_joints, 8.0);
+}
+
+namespace {
+// The other tilt branch of `p`: the palm normal reflected in the image plane
+// ((R31, R32) negated); the palm projects exactly as before (planar_pose.hpp).
+Pose other_tilt_branch(const Pose& p) {
+  Pose m = p;
+  m.R(2, 0) = -m.R(2, 0);
+  m.R(2, 1) = -m.R(2, 1);
+  m.R.col(2) = m.R.col(0).cross(m.R.col(1));
+  return m;
+}
+
+struct BranchRun {
+  double start_error = 0.0;   // deg, after the frames tracked on the wrong branch
+  double final_error = 0.0;   // deg, mean over the last frames
+};
+
+// Tracks `settle` frames from truth[first] started on the wrong tilt branch
+// with the branch comparisons off (the fingers get fitted to that branch),
+// then restarts from that state with `params` and tracks up to first + count;
+// the mean rotation error of the last `last` frames.
+BranchRun track_from_the_wrong_branch(const HandModel& model, const std::vector<PoseRecord>& truth, int first,
+                                      int settle, int count, int last, const TrackerParams& params) {
+  test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
+  TrackerParams stuck = params;
+  stuck.branch_by_likelihood = false;  // the branch nearest the prediction is kept
+  HandTracker tracker;
+  tracker.configure(model, space::default_space(), kW, kH, stuck, 2);
+  tracker.reset(other_tilt_branch(truth[first].pose), truth[first].joints);
+  int f = first;
+  FrameResult r;
+  for (; f < first + settle; ++f) {
+    frames.render(truth[f], 3000 + f);
+    tracker.track(frames.maps(), f, r);
+  }
+  BranchRun run;
+  run.start_error = rotation_angle_between_deg(r.pose.R, truth[f - 1].pose.R);
+  tracker.configure(model, space::default_space(), kW, kH, params, 2);
+  tracker.reset(r.pose, r.joints);
+  double sum = 0.0;
+  for (; f < first + count; ++f) {
+    frames.render(truth[f], 3000 + f);
+    tracker.track(frames.maps(), f, r);
+    if (f >= first + count - last) sum += rotation_angle_between_deg(r.pose.R, truth[f].pose.R);
+  }
+  run.final_error = sum / last;
+  return run;
+}
+}  // namespace
+
+TEST(HandTracker, StartedOnTheWrongTiltBranchTheRefinedComparisonFindsTheTrueOne) {
+  // Seed 1 of `handcap synth`: the palm tilted in depth while the ring and
+  // little fingers curl. The tracker is put on the mirrored tilt (the
+  // Appendix's other solution) and left there a few frames, so that the
+  // fingers are fitted to it. The plain comparison of the two branches at the
+  // current joints then keeps the wrong one; refining the other branch's
+  // fingers too before comparing finds the true one.
+  const HandModel& model = default_hand_model();
+  const std::vector<PoseRecord> truth = synth::make_motion(model, motion(200, 1, 1.0));
+  // Frames 80-82 on the wrong branch, then 83-89; the error of the last three.
+  constexpr int kFirst = 80, kSettle = 3, kCount = 10, kLast = 3;
+  TrackerParams refined, plain;
+  plain.branch_by_refinement = false;
+  const BranchRun with = track_from_the_wrong_branch(model, truth, kFirst, kSettle, kCount, kLast, refined);
+  const BranchRun without = track_from_the_wrong_branch(model, truth, kFirst, kSettle, kCount, kLast, plain);
+  std::printf("wrong branch: %.1f deg off; last frames: refined comparison %.2f deg, plain %.2f deg\n",
+              with.start_error, with.final_error, without.final_error);
+  // Measured: 19.2 deg off after the settling frames; then 0.22 deg with the
+  // refined comparison and 20.5 deg with the plain one.
+  ASSERT_GT(with.start_error, 10.0);
+  EXPECT_LT(with.final_error, 4.0);
+  EXPECT_GT(without.final_error, 10.0);
+}
+
+TEST(HandTracker, ALaterPassIsKeptOnlyWhenItRaisesTheLikelihood) {
+  // One frame from the same state with one pass and with two: the first pass
+  // is the same computation, so with keep_better_pass the two-pass result
+  // scores at least as high. Without it, the second pass (the pose with the
+  // fingertips as extra points) lowers the likelihood on some frames
+  // (measured: on all 10 of these, from the true previous state).
+  const HandModel& model = default_hand_model();
+  const std::vector<PoseRecord> truth = synth::make_motion(model, motion(200, 1, 1.0));
+  test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
+  auto score = [&](int frame, int iterations, bool keep_better) {
+    TrackerParams p;
+    p.iterations = iterations;
+    p.keep_better_pass = keep_better;
+    HandTracker tracker;
+    tracker.configure(model, space::default_space(), kW, kH, p, 2);
+    tracker.reset(truth[frame - 1].pose, truth[frame - 1].joints);
+    FrameResult r;
+    tracker.track(frames.maps(), frame, r);
+    EXPECT_EQ(r.status, TrackStatus::kOk);
+    return r.log_likelihood;
+  };
+  int lowered_without = 0, lowered_with = 0;
+  for (int frame = 60; frame < 100; frame += 4) {
+    frames.render(truth[frame], 4000 + frame);
+    const double one = score(frame, 1, true);
+    if (score(frame, 2, false) < one) ++lowered_without;
+    if (score(frame, 2, true) < one) ++lowered_with;
+  }
+  std::printf("frames where the second pass lowered the likelihood: %d of 10 without the check, %d with\n",
+              lowered_without, lowered_with);
+  EXPECT_GT(lowered_without, 0);
+  EXPECT_EQ(lowered_with, 0);
 }
