@@ -33,7 +33,14 @@ using FrameSink = std::function<void(const FrameResult& result, const kernels::G
 
 struct PipelineRunOptions {
   pipeline::OverloadPolicy policy = pipeline::OverloadPolicy::kReplay;  // live for cameras
-  int ring_capacity = 2;
+  // Frames a link between two stages holds. One is enough to keep every
+  // stage busy (a stage takes the next frame as soon as it finishes one), and
+  // each extra one costs the pool one slot per stage (slots_needed), about
+  // 3 MB each at 640x480, which configure allocates and touches: with 2,
+  // whole-process `track` of 200 PNG frames took 0.91-1.00 s and 85 MB, with
+  // 1 0.86-0.88 s and 70 MB (docs/pipeline.md, "Frame pool sizing").
+  // Live: at most one frame waits.
+  int ring_capacity = 1;
   // PipelineConfig::idle_spin_ns in microseconds (the longest poll; stages
   // poll only while a frame is in flight). kAutoSpin: for a paced source (a
   // camera, a paced replay) two frame intervals; 0 for a file read as fast
