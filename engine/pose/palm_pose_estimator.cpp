@@ -12,14 +12,11 @@ bool finite_pose(const Pose& p) {
   return p.R.allFinite() && std::isfinite(p.s) && std::isfinite(p.tx) && std::isfinite(p.ty);
 }
 
-// The other tilt branch of a pose: (R31, R32) and (R13, R23) negated, i.e. the
-// palm normal reflected in the image plane. The palm plane projects exactly as
-// before (same s, t and upper-left 2x2 of R: planar_pose.hpp).
+// The other tilt branch of a pose: same s and t, rotation mirrored_tilt
+// (planar_pose.hpp), so the palm plane projects exactly as before.
 Pose mirrored_branch(const Pose& p) {
   Pose m = p;
-  m.R(2, 0) = -m.R(2, 0);
-  m.R(2, 1) = -m.R(2, 1);
-  m.R.col(2) = m.R.col(0).cross(m.R.col(1));
+  m.R = mirrored_tilt(p.R);
   return m;
 }
 

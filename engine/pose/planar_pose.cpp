@@ -385,6 +385,14 @@ PoseStatus solve_planar_pose(const Eigen::Vector2d* model, const Eigen::Vector2d
   return planar_pose_from_fit(fit, out);
 }
 
+Eigen::Matrix3d mirrored_tilt(const Eigen::Matrix3d& R) noexcept {
+  Eigen::Matrix3d m = R;
+  m(2, 0) = -m(2, 0);
+  m(2, 1) = -m(2, 1);
+  m.col(2) = m.col(0).cross(m.col(1));  // a proper rotation again
+  return m;
+}
+
 int closest_candidate(const std::array<Pose, 2>& candidates, const Eigen::Matrix3d& reference) noexcept {
   // trace(Ref^T R) = 1 + 2 cos(angle): larger is closer.
   const double t0 = (reference.transpose() * candidates[0].R).trace();

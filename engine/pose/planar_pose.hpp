@@ -138,6 +138,11 @@ PoseStatus solve_planar_pose(const Eigen::Vector2d* model, const Eigen::Vector2d
 // Appendix + translation for a fit: both candidate poses.
 PoseStatus planar_pose_from_fit(const AffineFit& fit, PlanarPoseSolution& out) noexcept;
 
+// The other tilt branch of a rotation (the Appendix's two solutions): (R31,
+// R32) and (R13, R23) negated, i.e. the palm normal reflected in the image
+// plane. The palm plane projects exactly as before (same upper-left 2x2).
+Eigen::Matrix3d mirrored_tilt(const Eigen::Matrix3d& R) noexcept;
+
 // Index (0 or 1) of the candidate whose rotation is closest to `reference`
 // (largest trace(reference^T R), i.e. smallest rotation angle between them).
 int closest_candidate(const std::array<Pose, 2>& candidates, const Eigen::Matrix3d& reference) noexcept;

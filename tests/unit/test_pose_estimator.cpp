@@ -25,14 +25,6 @@ const JointAngles& posture(std::string_view name) {
   return synth::open_posture();
 }
 
-// The other tilt branch of a rotation: (R31, R32) and (R13, R23) negated.
-Eigen::Matrix3d mirrored_branch(const Eigen::Matrix3d& R) {
-  Eigen::Matrix3d M = R;
-  M(2, 0) = -M(2, 0);
-  M(2, 1) = -M(2, 1);
-  M.col(2) = M.col(0).cross(M.col(1));
-  return M;
-}
 
 // Fingertips (keypoints 4, 8, 12, 16, 20) with their image positions at the
 // true pose plus pixel noise: what the finger tracker would report.
@@ -91,13 +83,13 @@ TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
       fx.render(j, truth);
       const Eigen::Matrix3d turn = Eigen::AngleAxisd(3 * kRadPerDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       Pose pred = truth;
-      pred.R = turn * mirrored_branch(truth.R);
+      pred.R = turn * mirrored_tilt(truth.R);
       pred.tx += 5;
       pred.ty -= 4;
       pred.s *= 1.03;
       const auto tips = fingertips(m, j, truth, 1.0, rng);
       const double tilt = std::acos(std::min(1.0, -truth.R(2, 2))) * kDegPerRad;
-      const Eigen::Matrix3d wrong = mirrored_branch(truth.R);
+      const Eigen::Matrix3d wrong = mirrored_tilt(truth.R);
       const double branch_gap = rotation_angle_between_deg(truth.R, wrong);  // 2 * tilt
       PoseResult with, without;
       const auto& labels = fx.labels_at(j, pred);
@@ -125,7 +117,7 @@ TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
       // the alternative is its mirror: the same palm image.
       EXPECT_EQ(without.choice, BranchChoice::kContinuity);
       EXPECT_GT(rotation_angle_between_deg(without.pose.R, truth.R), 10.0) << name;
-      EXPECT_LT(rotation_angle_between_deg(without.alternative.R, mirrored_branch(without.pose.R)), 1e-6) << name;
+      EXPECT_LT(rotation_angle_between_deg(without.alternative.R, mirrored_tilt(without.pose.R)), 1e-6) << name;
       // With the flags of the right fingers (label raster at the prediction's
       // palm pose, right branch) the outline alone fits: the right branch is
       // the alternative, the prediction's branch is kept (measured at most 1.5
@@ -161,7 +153,7 @@ TEST(PalmPoseEstimator, ContinuityPicksTheBranchNearThePrediction) {
     ASSERT_EQ(est.estimate(fx.edges(), pred, fx.labels_at(j, pred), RasterWindow{}, nullptr, 0, r), PoseStatus::kOk);
     EXPECT_EQ(r.choice, BranchChoice::kContinuity);
     EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);
-    EXPECT_LT(rotation_angle_between_deg(r.alternative.R, mirrored_branch(truth.R)), 2.0);
+    EXPECT_LT(rotation_angle_between_deg(r.alternative.R, mirrored_tilt(truth.R)), 2.0);
     EXPECT_GT(r.iterations, 0);
     EXPECT_GT(r.matched, 30);
     EXPECT_LT(r.mean_residual_px, 0.5);

@@ -14,6 +14,7 @@
 #include "engine/eval/accuracy.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/model/kinematics.hpp"
+#include "engine/pose/planar_pose.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/synth/synth.hpp"
 #include "engine/tracker/auto_init.hpp"
@@ -267,13 +268,10 @@ TEST(HandTracker, BlankFramesGiveNoHandRowsAndTrackingRecovers) {
 }
 
 namespace {
-// The other tilt branch of `p`: the palm normal reflected in the image plane
-// ((R31, R32) negated); the palm projects exactly as before (planar_pose.hpp).
+// The other tilt branch of `p` (the palm projects exactly as before).
 Pose other_tilt_branch(const Pose& p) {
   Pose m = p;
-  m.R(2, 0) = -m.R(2, 0);
-  m.R(2, 1) = -m.R(2, 1);
-  m.R.col(2) = m.R.col(0).cross(m.R.col(1));
+  m.R = mirrored_tilt(p.R);
   return m;
 }
 
