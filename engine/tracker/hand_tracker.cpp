@@ -154,12 +154,18 @@ bool HandTracker::resampling_step() noexcept {
         joints_ = filter_.estimate().joints;
         const JointAngles estimate = joints_;
         refiner_.refine(pose_, joints_, &start_joints_, true, 0);
-        if (params_.branch_by_refinement) refine_other_branch(estimate);
-        if (params_.keep_better_pass) {
-          best_pose_ = pose_;
-          best_joints_ = joints_;
-          best_pose_ok_ = pose_ok_;
-          best_total_ = likelihood_.evaluate(pose_, joints_, 0).total;
+        const bool check_branch = params_.branch_by_refinement && other_branch_differs();
+        if (check_branch || params_.keep_better_pass) {
+          // One evaluation of the refined hand serves both the branch
+          // comparison and the best-pass record.
+          double total = likelihood_.evaluate(pose_, joints_, 0).total;
+          if (check_branch) total = refine_other_branch(estimate, total);
+          if (params_.keep_better_pass) {
+            best_pose_ = pose_;
+            best_joints_ = joints_;
+            best_pose_ok_ = pose_ok_;
+            best_total_ = total;
+          }
         }
       } else {
         refiner_.refine(pose_, joints_, &start_joints_, false, 2);
@@ -188,21 +194,22 @@ bool HandTracker::resampling_step() noexcept {
   return frame_has_hand_ && pass_ < params_.iterations;
 }
 
-void HandTracker::refine_other_branch(const JointAngles& estimate) noexcept {
-  if (!have_other_branch_ || rotation_angle_between_deg(pose_.R, other_branch_.R) <= params_.branch_refine_min_deg)
-    return;
+bool HandTracker::other_branch_differs() const noexcept {
+  return have_other_branch_ && rotation_angle_between_deg(pose_.R, other_branch_.R) > params_.branch_refine_min_deg;
+}
+
+double HandTracker::refine_other_branch(const JointAngles& estimate, double kept) noexcept {
   // The multi-start refinement from the same filter estimate, for the other
   // branch (docs/tuning.md, "Both tilt branches refined": over 20 synthetic
   // seeds the 3-D rotation error falls from 2.78 to about 1.1 deg).
   JointAngles other = estimate;
   refiner_.refine(other_branch_, other, &start_joints_, true, 0, params_.branch_refined_starts);
-  const double kept = likelihood_.evaluate(pose_, joints_, 0).total;
   const double alt = likelihood_.evaluate(other_branch_, other, 0).total;
-  if (alt > kept + params_.branch_margin) {
-    std::swap(pose_, other_branch_);
-    joints_ = other;
-    prediction_ = pose_;  // the next pass starts on the branch kept
-  }
+  if (!(alt > kept + params_.branch_margin)) return kept;
+  std::swap(pose_, other_branch_);
+  joints_ = other;
+  prediction_ = pose_;  // the next pass starts on the branch kept
+  return alt;
 }
 
 void HandTracker::collect_extra_points() noexcept {

@@ -142,10 +142,14 @@ class HandTracker {
   void begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept;  // prepare + predict
   void finish_frame(FrameResult& out) noexcept;
   void collect_extra_points() noexcept;
+  // True when the pose step left another tilt branch more than
+  // branch_refine_min_deg from the pose kept.
+  bool other_branch_differs() const noexcept;
   // After the first pass's refinement: refines `estimate` (the filter's) for
   // the other tilt branch and keeps that branch and its joints if they score
-  // higher (TrackerParams::branch_by_refinement).
-  void refine_other_branch(const JointAngles& estimate) noexcept;
+  // higher than `kept`, the likelihood of the current pose and joints
+  // (TrackerParams::branch_by_refinement). Returns the likelihood of the hand kept.
+  double refine_other_branch(const JointAngles& estimate, double kept) noexcept;
   void run_passes(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
   TrackStatus search(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
   // Silhouette IoU of an estimate (its log-likelihood too).
@@ -178,12 +182,12 @@ class HandTracker {
   // The tilt branch the pose step did not keep (valid while have_other_branch_:
   // this pass's pose came from the palm, not from a given pose or a failure).
   Pose other_branch_;
+  bool have_other_branch_ = false;
   // The best pass of this frame so far (TrackerParams::keep_better_pass).
   Pose best_pose_;
   JointAngles best_joints_{};
   bool best_pose_ok_ = true;
   double best_total_ = 0.0;
-  bool have_other_branch_ = false;
   HandFinder finder_;
   int lost_run_ = 0;
   bool have_good_ = false;
