@@ -110,6 +110,12 @@ class HandLikelihood {
 
   const LikelihoodParams& params() const noexcept { return params_; }
   int image_area() const noexcept { return image_area_; }
+  // Intersection over union of an evaluated hand's silhouette and the
+  // frame's (low-resolution pixels; 0 when both are empty).
+  double silhouette_iou(const LikelihoodTerms& t) const noexcept {
+    const int uni = image_area_ + t.model_area - t.overlap_area;
+    return uni > 0 ? static_cast<double>(t.overlap_area) / uni : 0.0;
+  }
   int slots() const noexcept { return static_cast<int>(scratch_.size()); }
   const kernels::LabelRaster& raster(int slot) const noexcept { return scratch_[slot].raster; }
 

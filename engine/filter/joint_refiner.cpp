@@ -207,28 +207,57 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
 
 int JointRefiner::refine(const Pose& pose, JointAngles& joints, const JointAngles* previous, bool multi_start,
                          int fine_levels, int searched_starts) noexcept {
-  if (!params_.enabled) return 0;
-  joints = clamp_to_limits(*model_, joints);
+  const RefineJob job{&pose, &joints, multi_start, fine_levels, searched_starts};
+  return refine_batch(std::span<const RefineJob>(&job, 1), previous);
+}
+
+int JointRefiner::refine_batch(std::span<const RefineJob> jobs, const JointAngles* previous) noexcept {
+  if (!params_.enabled || jobs.empty()) return 0;
+  const int n_jobs = static_cast<int>(std::min<size_t>(jobs.size(), kMaxJobs));
   const int levels = static_cast<int>(params_.steps_deg.size());
-  const int first_level = fine_levels > 0 ? std::max(0, levels - fine_levels) : 0;
-  const bool starts = multi_start && params_.multi_start;
-  const int searched = searched_starts > 0 ? searched_starts : params_.refined_starts;
-  std::array<std::array<double, kJointsPerFinger>, kFingers> refined{};
-  std::array<int, kFingers> evals{};
-  const JointAngles start = joints;
-  auto body = [&](int f) {
-    const int slot = arena_ ? std::max(0, tbb::this_task_arena::current_thread_index()) : 0;
-    evals[f] = refine_finger(pose, start, previous, f, slot, starts, first_level, searched, refined[f]);
+  struct JobState {
+    JointAngles start{};
+    int first_level = 0;
+    bool starts = false;
+    int searched = 1;
+    std::array<std::array<double, kJointsPerFinger>, kFingers> refined{};
+    std::array<int, kFingers> evals{};
   };
+  std::array<JobState, kMaxJobs> state;
+  for (int i = 0; i < n_jobs; ++i) {
+    const RefineJob& job = jobs[static_cast<size_t>(i)];
+    JobState& st = state[static_cast<size_t>(i)];
+    st.start = clamp_to_limits(*model_, *job.joints);
+    st.first_level = job.fine_levels > 0 ? std::max(0, levels - job.fine_levels) : 0;
+    st.starts = job.multi_start && params_.multi_start;
+    st.searched = job.searched_starts > 0 ? job.searched_starts : params_.refined_starts;
+  }
+  // Task k: job k / kFingers, finger k % kFingers. Each task reads only its
+  // job's start and writes only its own entries, so the result does not
+  // depend on which thread (and so which likelihood slot) runs it.
+  auto body = [&](int k) {
+    const int slot = arena_ ? std::max(0, tbb::this_task_arena::current_thread_index()) : 0;
+    const int f = k % kFingers;
+    JobState& st = state[static_cast<size_t>(k / kFingers)];
+    const RefineJob& job = jobs[static_cast<size_t>(k / kFingers)];
+    st.evals[f] = refine_finger(*job.pose, st.start, previous, f, slot, st.starts, st.first_level, st.searched,
+                                st.refined[f]);
+  };
+  const int tasks = n_jobs * kFingers;
   if (arena_) {
-    arena_->execute([&] { tbb::parallel_for(0, kFingers, body); });
+    arena_->execute([&] { tbb::parallel_for(0, tasks, body); });
   } else {
-    for (int f = 0; f < kFingers; ++f) body(f);
+    for (int k = 0; k < tasks; ++k) body(k);
   }
   int total = 0;
-  for (int f = 0; f < kFingers; ++f) {
-    for (int s = 0; s < kJointsPerFinger; ++s) joints[joint_index(f, s)] = refined[f][s];
-    total += evals[f];
+  for (int i = 0; i < n_jobs; ++i) {
+    const JobState& st = state[static_cast<size_t>(i)];
+    JointAngles& joints = *jobs[static_cast<size_t>(i)].joints;
+    joints = st.start;
+    for (int f = 0; f < kFingers; ++f) {
+      for (int sj = 0; sj < kJointsPerFinger; ++sj) joints[joint_index(f, sj)] = st.refined[f][sj];
+      total += st.evals[f];
+    }
   }
   return total;
 }

@@ -16,12 +16,23 @@
 #pragma once
 
 #include <array>
+#include <span>
 
 #include <tbb/task_arena.h>
 
 #include "engine/filter/hand_likelihood.hpp"
 
 namespace handcap {
+
+// One refinement of a batch (JointRefiner::refine_batch): the arguments of
+// refine(). `pose` is borrowed; `joints` is improved in place.
+struct RefineJob {
+  const Pose* pose = nullptr;
+  JointAngles* joints = nullptr;
+  bool multi_start = true;
+  int fine_levels = 0;
+  int searched_starts = 0;
+};
 
 struct JointRefineParams {
   bool enabled = true;
@@ -69,6 +80,12 @@ class JointRefiner {
   // Returns the number of likelihood evaluations. No allocation.
   int refine(const Pose& pose, JointAngles& joints, const JointAngles* previous = nullptr, bool multi_start = true,
              int fine_levels = 0, int searched_starts = 0) noexcept;
+  // Independent refinements (e.g. of the two tilt branches) in one parallel
+  // loop over every (job, finger) pair: the same results as refine() called
+  // on each job in turn, with the fingers of all jobs balanced over the
+  // arena's threads. At most kMaxJobs jobs. Returns the evaluations of all.
+  static constexpr int kMaxJobs = 2;
+  int refine_batch(std::span<const RefineJob> jobs, const JointAngles* previous) noexcept;
 
  private:
   int refine_finger(const Pose& pose, const JointAngles& start, const JointAngles* previous, int finger, int slot,

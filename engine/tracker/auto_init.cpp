@@ -135,9 +135,8 @@ bool HandFinder::fit(const kernels::EdgeMaps& maps, const JointAngles& joints, H
     dscale *= 0.5;
   }
   const LikelihoodTerms t = likelihood.evaluate(best, joints, slot);
-  const int uni = likelihood.image_area() + t.model_area - t.overlap_area;
   out.pose = best;
-  out.iou = uni > 0 ? static_cast<double>(t.overlap_area) / uni : 0.0;
+  out.iou = likelihood.silhouette_iou(t);
   return out.iou >= params_.min_iou;
 }
 

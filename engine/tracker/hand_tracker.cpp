@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
 
 #include <Eigen/Geometry>
 
@@ -74,6 +75,7 @@ void HandTracker::begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noe
   pass_ = 0;
   n_extra_ = 0;
   pose_ok_ = true;
+  have_best_ = false;
   filter_status_ = FilterStatus::kOk;
   frame_has_hand_ = maps.silhouette_area >= kMinSilhouettePixels;
   likelihood_.prepare_frame(maps);
@@ -145,6 +147,7 @@ void HandTracker::weighting_step() noexcept {
 }
 
 bool HandTracker::resampling_step() noexcept {
+  bool converged = false;
   if (frame_has_hand_) {
     if (pass_ == 0) filter_status_ = filter_.estimate_and_resample(frame_, 0);
     if (filter_status_ == FilterStatus::kOk) {
@@ -152,67 +155,74 @@ bool HandTracker::resampling_step() noexcept {
       // posture; later passes polish the previous pass's result for the new pose.
       if (pass_ == 0) {
         joints_ = filter_.estimate().joints;
-        const JointAngles estimate = joints_;
-        refiner_.refine(pose_, joints_, &start_joints_, true, 0);
         const bool check_branch = params_.branch_by_refinement && other_branch_differs();
+        // The other tilt branch is refined from the same filter estimate, in
+        // the same parallel loop (docs/tuning.md, "Both tilt branches
+        // refined": over 20 synthetic seeds the 3-D rotation error falls
+        // from 2.78 to about 1.1 deg).
+        JointAngles other = joints_;
+        const std::array<RefineJob, 2> jobs = {
+            RefineJob{&pose_, &joints_, true, 0, 0},
+            RefineJob{&other_branch_, &other, true, 0, params_.branch_refined_starts}};
+        refiner_.refine_batch(std::span<const RefineJob>(jobs.data(), check_branch ? 2 : 1), &start_joints_);
         if (check_branch || params_.keep_better_pass) {
-          // One evaluation of the refined hand serves both the branch
-          // comparison and the best-pass record.
-          double total = likelihood_.evaluate(pose_, joints_, 0).total;
-          if (check_branch) total = refine_other_branch(estimate, total);
-          if (params_.keep_better_pass) {
-            best_pose_ = pose_;
-            best_joints_ = joints_;
-            best_pose_ok_ = pose_ok_;
-            best_total_ = total;
-          }
+          // One evaluation of the refined hand serves the branch comparison,
+          // the best-pass record and the frame's score (finish_frame).
+          LikelihoodTerms terms = likelihood_.evaluate(pose_, joints_, 0);
+          if (check_branch) terms = keep_better_branch(other, terms);
+          record_best(terms);
         }
       } else {
         refiner_.refine(pose_, joints_, &start_joints_, false, 2);
         if (params_.keep_better_pass) {
           // The pose with the fingertips as extra points can be worse than the
           // palm's alone (a tip found on the wrong edge); the pass must earn its place.
-          const double total = likelihood_.evaluate(pose_, joints_, 0).total;
-          if (total < best_total_) {
+          const LikelihoodTerms terms = likelihood_.evaluate(pose_, joints_, 0);
+          if (have_best_ && terms.total < best_terms_.total) {
             pose_ = best_pose_;
             joints_ = best_joints_;
             pose_ok_ = best_pose_ok_;
             prediction_ = pose_;
           } else {
-            best_pose_ = pose_;
-            best_joints_ = joints_;
-            best_pose_ok_ = pose_ok_;
-            best_total_ = total;
+            record_best(terms);
           }
         }
       }
       filter_.set_refined(joints_);
     }
-    collect_extra_points();
+    // The tips are only needed by a pass that follows.
+    if (pass_ + 1 < params_.iterations) {
+      const double tip_gap = collect_extra_points();
+      converged = params_.converged_tip_px >= 0 && tip_gap <= params_.converged_tip_px;
+    }
   }
   ++pass_;
-  return frame_has_hand_ && pass_ < params_.iterations;
+  return frame_has_hand_ && pass_ < params_.iterations && !converged;
+}
+
+void HandTracker::record_best(const LikelihoodTerms& terms) noexcept {
+  if (!params_.keep_better_pass) return;
+  best_pose_ = pose_;
+  best_joints_ = joints_;
+  best_pose_ok_ = pose_ok_;
+  best_terms_ = terms;
+  have_best_ = true;
 }
 
 bool HandTracker::other_branch_differs() const noexcept {
   return have_other_branch_ && rotation_angle_between_deg(pose_.R, other_branch_.R) > params_.branch_refine_min_deg;
 }
 
-double HandTracker::refine_other_branch(const JointAngles& estimate, double kept) noexcept {
-  // The multi-start refinement from the same filter estimate, for the other
-  // branch (docs/tuning.md, "Both tilt branches refined": over 20 synthetic
-  // seeds the 3-D rotation error falls from 2.78 to about 1.1 deg).
-  JointAngles other = estimate;
-  refiner_.refine(other_branch_, other, &start_joints_, true, 0, params_.branch_refined_starts);
-  const double alt = likelihood_.evaluate(other_branch_, other, 0).total;
-  if (!(alt > kept + params_.branch_margin)) return kept;
+LikelihoodTerms HandTracker::keep_better_branch(const JointAngles& other, const LikelihoodTerms& kept) noexcept {
+  const LikelihoodTerms alt = likelihood_.evaluate(other_branch_, other, 0);
+  if (!(alt.total > kept.total + params_.branch_margin)) return kept;
   std::swap(pose_, other_branch_);
   joints_ = other;
   prediction_ = pose_;  // the next pass starts on the branch kept
   return alt;
 }
 
-void HandTracker::collect_extra_points() noexcept {
+double HandTracker::collect_extra_points() noexcept {
   // Fingertips found again (section 5): 3-D tip of the estimate, image position
   // at the tip edge found in the frame.
   std::array<Eigen::Vector2d, kFingers> tips;
@@ -220,20 +230,25 @@ void HandTracker::collect_extra_points() noexcept {
   likelihood_.find_fingertips(pose_, joints_, 0, tips, found);
   forward_kinematics(model_, joints_, geometry_);
   n_extra_ = 0;
+  double gap = 0.0;
   for (int f = 0; f < kFingers; ++f) {
     if (!found[f]) continue;
     extra_[n_extra_].model = geometry_.keypoints[4 + 4 * f];
     extra_[n_extra_].image = tips[f];
     extra_[n_extra_].weight = 1.0;
+    gap = std::max(gap, (tips[f] - project(pose_, extra_[n_extra_].model)).norm());
     ++n_extra_;
   }
+  return gap;
 }
 
-double HandTracker::silhouette_iou(const Pose& pose, const JointAngles& joints, double& log_likelihood) noexcept {
-  const LikelihoodTerms t = likelihood_.evaluate(pose, joints, 0);
-  log_likelihood = t.total;
-  const int uni = likelihood_.image_area() + t.model_area - t.overlap_area;
-  return uni > 0 ? static_cast<double>(t.overlap_area) / uni : 0.0;
+LikelihoodTerms HandTracker::final_terms() noexcept {
+  // The last comparison of passes evaluated this very hand already (bit-equal
+  // pose and joints); otherwise evaluate it.
+  if (have_best_ && pose_.R == best_pose_.R && pose_.tx == best_pose_.tx && pose_.ty == best_pose_.ty &&
+      pose_.s == best_pose_.s && joints_ == best_joints_)
+    return best_terms_;
+  return likelihood_.evaluate(pose_, joints_, 0);
 }
 
 void HandTracker::finish_frame(FrameResult& out) noexcept {
@@ -256,7 +271,9 @@ void HandTracker::finish_frame(FrameResult& out) noexcept {
   out.pose = pose_;
   out.joints = joints_;
   out.keypoints = project_keypoints(model_, pose_, joints_);
-  out.score = silhouette_iou(pose_, joints_, out.log_likelihood);
+  const LikelihoodTerms t = final_terms();
+  out.log_likelihood = t.total;
+  out.score = likelihood_.silhouette_iou(t);
   out.ess = filter_.estimate().ess;
   if (!pose_ok_)
     out.status = TrackStatus::kPoseFailed;

@@ -46,6 +46,15 @@ struct TrackerParams {
   // and joints (measured: the later pass wins in about a quarter of the
   // frames; docs/tuning.md).
   bool keep_better_pass = true;
+  // Section 5 iterates "until the change is small": after a pass, the next
+  // one is run only if a fingertip found again in the image lies more than
+  // this far (px) from the estimate's projected tip, i.e. only if the
+  // fingertips as extra points would move the palm pose. No tip found: no
+  // extra point, nothing new for the pose step, so no further pass either.
+  // Negative: always `iterations` passes. At 3 px about a quarter of the
+  // frames take the second pass, at no cost in accuracy (docs/tuning.md,
+  // "Until the change is small").
+  double converged_tip_px = 3.0;
   bool reweight_later_passes = false;  // passes after the first: re-weight the particles (else refine only)
   double velocity_damping = 0.7;  // constant-velocity prediction of the global pose (0: none)
   double joint_velocity = 0.0;    // constant-velocity prediction of the joint angles (0: none; measured: it amplifies noise)
@@ -141,19 +150,25 @@ class HandTracker {
  private:
   void begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept;  // prepare + predict
   void finish_frame(FrameResult& out) noexcept;
-  void collect_extra_points() noexcept;
+  // The fingertips of the current estimate found again in the frame, as
+  // extra points for the next pass's pose step. Returns the largest distance
+  // (px) between a found tip and the estimate's projected tip (0: none found).
+  double collect_extra_points() noexcept;
   // True when the pose step left another tilt branch more than
   // branch_refine_min_deg from the pose kept.
   bool other_branch_differs() const noexcept;
-  // After the first pass's refinement: refines `estimate` (the filter's) for
-  // the other tilt branch and keeps that branch and its joints if they score
-  // higher than `kept`, the likelihood of the current pose and joints
-  // (TrackerParams::branch_by_refinement). Returns the likelihood of the hand kept.
-  double refine_other_branch(const JointAngles& estimate, double kept) noexcept;
+  // After the first pass's refinement of both branches: keeps the other tilt
+  // branch with its refined joints `other` if it scores higher than `kept`,
+  // the likelihood of the current pose and joints
+  // (TrackerParams::branch_by_refinement). Returns the terms of the hand kept.
+  LikelihoodTerms keep_better_branch(const JointAngles& other, const LikelihoodTerms& kept) noexcept;
   void run_passes(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
   TrackStatus search(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept;
-  // Silhouette IoU of an estimate (its log-likelihood too).
-  double silhouette_iou(const Pose& pose, const JointAngles& joints, double& log_likelihood) noexcept;
+  // The likelihood terms of the current pose and joints (the frame's result).
+  LikelihoodTerms final_terms() noexcept;
+  // Records the current hand, whose terms are `terms`, as the frame's best
+  // pass (TrackerParams::keep_better_pass; no-op when that is off).
+  void record_best(const LikelihoodTerms& terms) noexcept;
 
   HandModel model_;
   const space::ConfigurationSpace* space_ = nullptr;
@@ -187,7 +202,8 @@ class HandTracker {
   Pose best_pose_;
   JointAngles best_joints_{};
   bool best_pose_ok_ = true;
-  double best_total_ = 0.0;
+  LikelihoodTerms best_terms_;
+  bool have_best_ = false;  // best_* hold a pass of this frame
   HandFinder finder_;
   int lost_run_ = 0;
   bool have_good_ = false;

@@ -5,8 +5,10 @@
 // thread-count and seed determinism for all three methods, and the filter
 // (and the joint refiner) moving the estimate toward the rendered articulation.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <span>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -467,6 +469,47 @@ TEST(FilterJointRefiner, RefinesPerturbedFingersAndIgnoresTheThreadCount) {
     const auto& lim = sc.model.fingers[k / kJointsPerFinger].limits[k % kJointsPerFinger];
     EXPECT_GE(a[k], lim.lo);
     EXPECT_LE(a[k], lim.hi);
+  }
+}
+
+TEST(FilterJointRefiner, ABatchOfTwoRefinementsGivesWhatEachGivesAlone) {
+  // refine_batch runs both tilt branches' refinements in one parallel loop
+  // (the tracker's first pass); each must come out as refine() alone gives it.
+  Scene sc;
+  const JointAngles truth = clamp_to_limits(sc.model, test::named_posture("grasp"));
+  sc.show(truth, 82);
+  JointAngles start_a = truth, start_b = truth;
+  start_a[joint_index(kIndex, kFlex2)] += 20.0;
+  start_b[joint_index(kRing, kFlex1)] -= 15.0;
+  start_b[joint_index(kThumb, kAbd)] += 8.0;
+  start_a = clamp_to_limits(sc.model, start_a);
+  start_b = clamp_to_limits(sc.model, start_b);
+  Pose other = sc.pose;
+  other.tx += 4.0;
+  other.s *= 1.02;
+  const JointAngles previous = truth;
+  tbb::task_arena arena(2);
+  for (tbb::task_arena* a : {static_cast<tbb::task_arena*>(nullptr), &arena}) {
+    JointRefiner refiner;
+    refiner.configure(sc.model, &sc.like, a, JointRefineParams{});
+    JointAngles alone_a = start_a, alone_b = start_b;
+    const int evals_a = refiner.refine(sc.pose, alone_a, &previous, true, 0, 3);
+    const int evals_b = refiner.refine(other, alone_b, &previous, true, 0, 1);
+    JointAngles batch_a = start_a, batch_b = start_b;
+    const std::array<RefineJob, 2> jobs = {RefineJob{&sc.pose, &batch_a, true, 0, 3},
+                                           RefineJob{&other, &batch_b, true, 0, 1}};
+    const int evals = refiner.refine_batch(jobs, &previous);
+    EXPECT_EQ(batch_a, alone_a) << (a ? "2 threads" : "sequential");
+    EXPECT_EQ(batch_b, alone_b) << (a ? "2 threads" : "sequential");
+    EXPECT_EQ(evals, evals_a + evals_b);
+    EXPECT_NE(alone_a, start_a);  // both refinements did move
+    EXPECT_NE(alone_b, start_b);
+    // A batch of one job is refine() itself, also for the fine steps alone.
+    JointAngles fine_alone = start_b, fine_batch = start_b;
+    refiner.refine(other, fine_alone, nullptr, false, 2);
+    const RefineJob fine{&other, &fine_batch, false, 2, 0};
+    refiner.refine_batch(std::span<const RefineJob>(&fine, 1), nullptr);
+    EXPECT_EQ(fine_batch, fine_alone);
   }
 }
 

@@ -100,9 +100,11 @@ TEST(HandTracker, TracksASyntheticSequenceFromTheTrueInitialState) {
   const AccuracyReport acc = evaluate_accuracy(model, truth, t.rows);
   EXPECT_EQ(acc.frames, 20);
   EXPECT_EQ(acc.not_ok, 0);
-  // Measured (x86-64, defaults of 2026-12-17): joints 2.42 deg, keypoints
-  // 0.92 px (worst frame 5.83), tx 0.02, ty 0.05 px, psi 0.02, 3-D rotation
-  // 1.15 deg. (Faster finger motion is followed less well: at this speed
+  std::printf("joints %.2f deg, keypoints %.2f px (worst frame %.2f), tx %.2f, ty %.2f px, psi %.2f, 3-D rotation %.2f deg\n",
+              acc.joints_mean, acc.keypoints, worst_kp, acc.tx, acc.ty, acc.psi, acc.rotation3d);
+  // Measured (x86-64, defaults of 2026-12-17 with converged_tip_px 3):
+  // joints 2.37 deg, keypoints 0.95 px (worst frame 5.83), tx 0.01, ty 0.05
+  // px, psi 0.02, 3-D rotation 0.74 deg. (Faster finger motion is followed less well: at this speed
   // some seeds reach 8-10 deg, e.g. a hook curl that the likelihood scores
   // below an MCP flexion of the same projected length.)
   // These figures are one trajectory of a chaotic search, not a property of
@@ -369,4 +371,75 @@ TEST(HandTracker, ALaterPassIsKeptOnlyWhenItRaisesTheLikelihood) {
               lowered_without, lowered_with);
   EXPECT_GT(lowered_without, 0);
   EXPECT_EQ(lowered_with, 0);
+}
+
+TEST(HandTracker, TheFrameScoreIsTheLikelihoodOfTheHandReturned) {
+  // The score and log-likelihood of a frame come from the evaluation its last
+  // pass comparison already made when that hand is the one returned (no
+  // second evaluation); whichever path, they must be those of the result.
+  const HandModel& model = default_hand_model();
+  const std::vector<PoseRecord> truth = synth::make_motion(model, motion(200, 1, 1.0));
+  test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
+  struct Setting {
+    int iterations;
+    bool keep_better;
+  };
+  for (const Setting set : {Setting{1, true}, Setting{2, true}, Setting{2, false}}) {
+    TrackerParams p;
+    p.iterations = set.iterations;
+    p.keep_better_pass = set.keep_better;
+    HandTracker tracker;
+    tracker.configure(model, space::default_space(), kW, kH, p, 2);
+    tracker.reset(truth[59].pose, truth[59].joints);
+    for (int frame = 60; frame < 68; ++frame) {
+      frames.render(truth[frame], 5000 + frame);
+      FrameResult r;
+      tracker.track(frames.maps(), frame, r);
+      ASSERT_EQ(r.status, TrackStatus::kOk) << frame;
+      const LikelihoodTerms t = tracker.likelihood().evaluate(r.pose, r.joints, 0);
+      EXPECT_EQ(r.log_likelihood, t.total) << set.iterations << " passes, frame " << frame;
+      EXPECT_EQ(r.score, tracker.likelihood().silhouette_iou(t)) << set.iterations << " passes, frame " << frame;
+      EXPECT_GT(r.score, 0.9);
+    }
+  }
+}
+
+TEST(HandTracker, AnotherPassRunsOnlyWhileAFoundTipIsOffTheEstimate) {
+  // Section 5 iterates until the change is small: TrackerParams::
+  // converged_tip_px. With a tolerance nothing exceeds, every frame stops
+  // after its first pass, exactly as with one pass; with -1 every frame runs
+  // both; with 2 px some frames need the second pass and some do not.
+  const HandModel& model = default_hand_model();
+  const std::vector<PoseRecord> truth = synth::make_motion(model, motion(200, 1, 1.0));
+  test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
+  auto run = [&](int iterations, double tolerance) {
+    TrackerParams p;
+    p.iterations = iterations;
+    p.converged_tip_px = tolerance;
+    HandTracker tracker;
+    tracker.configure(model, space::default_space(), kW, kH, p, 2);
+    tracker.reset(truth[99].pose, truth[99].joints);
+    std::vector<FrameResult> out;
+    for (int frame = 100; frame < 112; ++frame) {
+      frames.render(truth[frame], 6000 + frame);
+      FrameResult r;
+      tracker.track(frames.maps(), frame, r);
+      out.push_back(r);
+    }
+    return out;
+  };
+  auto passes = [](const std::vector<FrameResult>& rs, int n) {
+    return std::count_if(rs.begin(), rs.end(), [n](const FrameResult& r) { return r.iterations == n; });
+  };
+  const auto one = run(1, -1.0), never = run(2, 1e6), always = run(2, -1.0), tolerant = run(2, 2.0);
+  EXPECT_EQ(passes(never, 1), 12);
+  EXPECT_EQ(passes(always, 2), 12);
+  for (size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(never[i].joints, one[i].joints) << i;
+    EXPECT_EQ(never[i].pose.R, one[i].pose.R) << i;
+    EXPECT_EQ(never[i].log_likelihood, one[i].log_likelihood) << i;
+  }
+  std::printf("second passes with a 2 px tolerance: %ld of 12 frames\n", static_cast<long>(passes(tolerant, 2)));
+  EXPECT_GT(passes(tolerant, 2), 0);
+  EXPECT_GT(passes(tolerant, 1), 0);
 }
