@@ -3,6 +3,7 @@
 // sequence, side by side: accuracy figures and milliseconds per frame.
 #include <cstdio>
 #include <filesystem>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -39,7 +40,9 @@ int run_compare(CompareArgs& a) {
   for (const char* method : {"random", "condensation", "manifold"}) {
     TrackerCliOptions cli = a.tracker;
     cli.method = method;
-    cli.particles = 0;  // each method at its paper (or default) sample count
+    // The baselines at the paper's sample counts, the manifold method at
+    // --particles (or its default).
+    if (std::string_view(method) != "manifold") cli.particles = 0;
     TrackOptions opts;
     cli.apply(opts);
     TrackInput in = open_track_input(a.sequence, "", "");
@@ -94,7 +97,7 @@ const RegisterCommand reg(
       sub.add_option("SEQ_DIR", a->sequence, "Sequence folder with ground truth")->required();
       sub.add_option("--out-dir", a->out_dir, "Keep each method's pose CSV here");
       sub.add_flag("--json", a->json, "Print JSON instead of the table");
-      a->tracker.add_to(sub);
+      a->tracker.add_to(sub, true);
       return [a] { return run_compare(*a); };
     },
     45);

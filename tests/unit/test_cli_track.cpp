@@ -1,4 +1,4 @@
-// `handcap track` (and bench, devices) as a user runs them: live UDP output,
+// `handcap track` (and bench, compare, devices) as a user runs them: live UDP output,
 // an MP4 replay, missing cameras, a full disk, SIGINT/SIGTERM mid-run.
 #include <gtest/gtest.h>
 
@@ -270,6 +270,26 @@ TEST(CliTrack, BadParamIsAUsageErrorNamingIt) {
   EXPECT_NE(err.find("not a number"), std::string::npos) << err;
   // A good one passes the parser: the missing sequence is then an input error.
   EXPECT_EQ(test::run_handcap(base + "particles=60", nullptr, &err), exit_code::kInput) << err;
+}
+
+TEST(CliCompare, ParticlesSetTheManifoldMethodsCountAndMethodIsNotAnOption) {
+  // compare runs all three samplers: --particles is the manifold method's
+  // count (the baselines stay at the paper's 3000 and 5000), and --method,
+  // which it would silently override, is refused.
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 2);
+  std::string out, err;
+  ASSERT_EQ(test::run_handcap("compare " + quoted(seq) + " --json --particles 12", &out, &err), 0) << err;
+  const auto j = nlohmann::json::parse(out);
+  ASSERT_EQ(j.size(), 3u);
+  for (const auto& m : j) {
+    const std::string name = m.at("method");
+    const int expected = name == "manifold" ? 12 : name == "condensation" ? 3000 : 5000;
+    EXPECT_EQ(m.at("particles").get<int>(), expected) << name;
+    EXPECT_EQ(m.at("accuracy").at("frames").get<int>(), 2) << name;
+  }
+  EXPECT_EQ(test::run_handcap("compare " + quoted(seq) + " --method random", nullptr, &err), exit_code::kUsage);
+  EXPECT_NE(err.find("--method"), std::string::npos) << err;
 }
 
 }  // namespace
