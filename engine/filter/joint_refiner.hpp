@@ -83,7 +83,8 @@ class JointRefiner {
   // Independent refinements (e.g. of the two tilt branches) in one parallel
   // loop over every (job, finger) pair: the same results as refine() called
   // on each job in turn, with the fingers of all jobs balanced over the
-  // arena's threads. At most kMaxJobs jobs. Returns the evaluations of all.
+  // arena's threads. Jobs beyond kMaxJobs are ignored. Returns the
+  // evaluations of all. No allocation.
   static constexpr int kMaxJobs = 2;
   int refine_batch(std::span<const RefineJob> jobs, const JointAngles* previous) noexcept;
 
