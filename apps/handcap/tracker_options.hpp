@@ -26,17 +26,14 @@ struct TrackerCliOptions {
   // `every_method`: the command runs all three samplers (compare), so there
   // is no --method and --particles sets the manifold method's count only.
   void add_to(CLI::App& sub, bool every_method = false) {
-    if (every_method) {
-      sub.add_option("--particles", particles,
-                     "Samples per frame of the manifold method (default 40); the baselines keep the paper's "
-                     "(CONDENSATION 3000, random 5000)")
-          ->check(CLI::Range(1, 100000));
-    } else {
+    if (!every_method)
       sub.add_option("--method", method, "Articulation sampler: manifold (the paper's), condensation, random")
           ->capture_default_str()->check(CLI::IsMember({"manifold", "condensation", "random"}));
-      sub.add_option("--particles", particles, "Samples per frame (default: manifold 40, condensation 3000, random 5000)")
-          ->check(CLI::Range(1, 100000));
-    }
+    sub.add_option("--particles", particles,
+                   every_method ? "Samples per frame of the manifold method (default 40); the baselines keep the "
+                                  "paper's (CONDENSATION 3000, random 5000)"
+                                : "Samples per frame (default: manifold 40, condensation 3000, random 5000)")
+        ->check(CLI::Range(1, 100000));
     sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, 256));
     sub.add_option("--seed", seed, "Random seed (same seed, same output, any thread count)")->capture_default_str();
     sub.add_option("--iterations", iterations, "Divide-and-conquer passes per frame")->capture_default_str()->check(CLI::Range(1, 8));

@@ -252,8 +252,7 @@ int JointRefiner::refine_batch(std::span<const RefineJob> jobs, const JointAngle
   int total = 0;
   for (int i = 0; i < n_jobs; ++i) {
     const JobState& st = state[static_cast<size_t>(i)];
-    JointAngles& joints = *jobs[static_cast<size_t>(i)].joints;
-    joints = st.start;
+    JointAngles& joints = *jobs[static_cast<size_t>(i)].joints;  // every joint is a finger's: all overwritten
     for (int f = 0; f < kFingers; ++f) {
       for (int sj = 0; sj < kJointsPerFinger; ++sj) joints[joint_index(f, sj)] = st.refined[f][sj];
       total += st.evals[f];

@@ -104,9 +104,9 @@ TEST(HandTracker, TracksASyntheticSequenceFromTheTrueInitialState) {
               acc.joints_mean, acc.keypoints, worst_kp, acc.tx, acc.ty, acc.psi, acc.rotation3d);
   // Measured (x86-64, defaults of 2026-12-17 with converged_tip_px 3):
   // joints 2.37 deg, keypoints 0.95 px (worst frame 5.83), tx 0.01, ty 0.05
-  // px, psi 0.02, 3-D rotation 0.74 deg. (Faster finger motion is followed less well: at this speed
-  // some seeds reach 8-10 deg, e.g. a hook curl that the likelihood scores
-  // below an MCP flexion of the same projected length.)
+  // px, psi 0.02, 3-D rotation 0.74 deg. (Faster finger motion is followed
+  // less well: at this speed some seeds reach 8-10 deg, e.g. a hook curl that
+  // the likelihood scores below an MCP flexion of the same projected length.)
   // These figures are one trajectory of a chaotic search, not a property of
   // the code: the aarch64 build (FMA, Eigen's NEON kernels, another summation
   // order) differs from x86-64 in the last bit from the first palm fit on,
