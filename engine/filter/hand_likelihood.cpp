@@ -274,7 +274,8 @@ LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAng
   const int f = s.finger;
   LikelihoodTerms t;
   if (f < 0 || f >= kFingers) return t;
-  forward_kinematics(model_, joints, s.geometry);
+  // Only this finger moved since begin_finger(); only its geometry is read below.
+  forward_kinematics_finger(model_, joints, f, s.geometry);
   // The finger's patches in their own painter's order (far to near, stable).
   std::array<int, kPatchesPerFinger> order{};
   std::array<double, kPatchesPerFinger> key{};

@@ -31,6 +31,10 @@ struct HandGeometry {
 // Fills `out` (no allocation). Angles in degrees.
 void forward_kinematics(const HandModel& model, const JointAngles& joints, HandGeometry& out);
 HandGeometry forward_kinematics(const HandModel& model, const JointAngles& joints);
+// Finger f's entries of `out` only (its patches and keypoints 1+4f..4+4f),
+// exactly as forward_kinematics() computes them: a search that moves one
+// finger (JointRefiner) need not recompute the other four.
+void forward_kinematics_finger(const HandModel& model, const JointAngles& joints, int f, HandGeometry& out);
 
 // Image positions of the 21 keypoints for a pose.
 std::array<Eigen::Vector2d, kKeypoints> project_keypoints(const HandModel& model, const Pose& pose,

@@ -13,14 +13,20 @@ void LabelRaster::configure(int width, int height) {
   crossings_.assign(kMaxRasterVertices, 0.f);
   row_crossings_.assign(static_cast<std::size_t>(height_) * kMaxRowCrossings, 0.f);
   row_counts_.assign(static_cast<std::size_t>(height_), 0);
+  row_x0_.assign(static_cast<std::size_t>(height_), width_);
+  row_x1_.assign(static_cast<std::size_t>(height_), -1);
   touched_ = PixelBox{};
 }
 
 void LabelRaster::clear() noexcept {
   if (touched_.empty()) return;
-  const std::size_t len = static_cast<std::size_t>(touched_.x1 - touched_.x0 + 1);
-  for (int y = touched_.y0; y <= touched_.y1; ++y)
-    std::memset(labels_.data() + static_cast<std::size_t>(y) * width_ + touched_.x0, 0, len);
+  for (int y = touched_.y0; y <= touched_.y1; ++y) {
+    const std::size_t i = static_cast<std::size_t>(y);
+    if (row_x1_[i] >= row_x0_[i])
+      std::memset(labels_.data() + i * width_ + row_x0_[i], 0, static_cast<std::size_t>(row_x1_[i] - row_x0_[i] + 1));
+    row_x0_[i] = width_;
+    row_x1_[i] = -1;
+  }
   touched_ = PixelBox{};
 }
 
@@ -84,6 +90,7 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
         for (int x = xa; x <= xb; ++x) row[x] = label;
       else
         std::memset(row + xa, label, static_cast<std::size_t>(xb - xa + 1));
+      extend_row(y, xa, xb);
       bx0 = std::min(bx0, xa);
       bx1 = std::max(bx1, xb);
       if (by0 < 0) by0 = y;
@@ -130,6 +137,7 @@ void LabelRaster::fill_reference(const float* px, const float* py, int n, uint8_
       const int xb = std::min(width_ - 1, static_cast<int>(std::ceil(xs[k + 1])) - 1);
       if (xa > xb) continue;
       std::memset(row + xa, label, static_cast<std::size_t>(xb - xa + 1));
+      extend_row(y, xa, xb);
       if (touched_.empty()) {
         touched_ = {xa, y, xb, y};
       } else {

@@ -1,10 +1,11 @@
 // LabelRaster::count() and count_not_in() with Highway (dynamic dispatch over
-// the targets of this architecture). Per raster row of the touched box:
+// the targets of this architecture). Per raster row, over its labelled extent:
 //   count:        labelled += #{x : label[x] != 0},  overlap += #{x : label[x] != 0 and mask[x] != 0}
 //   count_not_in: the same with "label[x] != 0" replaced by
 //                 "label[x] != 0 and other[x] == 0"
 // whole vectors via CountTrue, the remainder of the row in scalar code.
-// Pixels are counted in the touched box only (nothing is labelled outside it).
+// Pixels are counted in each row's labelled extent only (nothing is labelled
+// outside it; LabelRaster::row_x0/row_x1).
 // Integer counts: exactly count_reference().
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "kernels/raster/label_raster_simd.cpp"
@@ -37,18 +38,21 @@ HWY_INLINE size_t CountRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* 
   return x;
 }
 
-// Both counts over the rows of `box`; `other` is read only with kNotIn.
+// Both counts over rows y0..y1, row y from x0[y] to x1[y] (empty when
+// x1[y] < x0[y]); `other` is read only with kNotIn.
 template <bool kNotIn>
-void CountBox(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
-              const uint8_t* HWY_RESTRICT mask, int stride, const PixelBox& box, int* counted, int* overlap) {
+void CountRows(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
+               const uint8_t* HWY_RESTRICT mask, int stride, int y0, int y1, const int* HWY_RESTRICT x0,
+               const int* HWY_RESTRICT x1, int* counted, int* overlap) {
   // Hand rows are 20-150 raster pixels: vectors of at most 32 lanes (a 64-lane
   // AVX-512 vector would leave most rows to the scalar tail), then 16, then scalar.
   const hn::CappedTag<uint8_t, 32> d32;
   const hn::CappedTag<uint8_t, 16> d16;
-  const size_t len = static_cast<size_t>(box.x1 - box.x0 + 1);
   size_t l = 0, o = 0;
-  for (int y = box.y0; y <= box.y1; ++y) {
-    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(stride) + static_cast<size_t>(box.x0);
+  for (int y = y0; y <= y1; ++y) {
+    if (x1[y] < x0[y]) continue;
+    const size_t len = static_cast<size_t>(x1[y] - x0[y] + 1);
+    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(stride) + static_cast<size_t>(x0[y]);
     const uint8_t* HWY_RESTRICT row = labels + off;
     const uint8_t* HWY_RESTRICT oth = kNotIn ? other + off : nullptr;
     const uint8_t* HWY_RESTRICT m = mask + off;
@@ -64,14 +68,15 @@ void CountBox(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT ot
   *overlap = static_cast<int>(o);
 }
 
-void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT mask, int stride,
-                   const PixelBox& box, int* labelled, int* overlap) {
-  CountBox<false>(labels, nullptr, mask, stride, box, labelled, overlap);
+void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT mask, int stride, int y0,
+                   int y1, const int* HWY_RESTRICT x0, const int* HWY_RESTRICT x1, int* labelled, int* overlap) {
+  CountRows<false>(labels, nullptr, mask, stride, y0, y1, x0, x1, labelled, overlap);
 }
 
 void CountNotIn(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
-                const uint8_t* HWY_RESTRICT mask, int stride, const PixelBox& box, int* added, int* overlap) {
-  CountBox<true>(labels, other, mask, stride, box, added, overlap);
+                const uint8_t* HWY_RESTRICT mask, int stride, int y0, int y1, const int* HWY_RESTRICT x0,
+                const int* HWY_RESTRICT x1, int* added, int* overlap) {
+  CountRows<true>(labels, other, mask, stride, y0, y1, x0, x1, added, overlap);
 }
 
 }  // namespace HWY_NAMESPACE
@@ -87,14 +92,16 @@ void LabelRaster::count(const uint8_t* mask, int& labelled, int& overlap) const 
   labelled = 0;
   overlap = 0;
   if (touched_.empty()) return;
-  HWY_DYNAMIC_DISPATCH(CountLabelled)(labels_.data(), mask, width_, touched_, &labelled, &overlap);
+  HWY_DYNAMIC_DISPATCH(CountLabelled)(labels_.data(), mask, width_, touched_.y0, touched_.y1, row_x0_.data(),
+                                      row_x1_.data(), &labelled, &overlap);
 }
 
 void LabelRaster::count_not_in(const LabelRaster& other, const uint8_t* mask, int& added, int& overlap) const noexcept {
   added = 0;
   overlap = 0;
   if (touched_.empty() || other.width_ != width_ || other.height_ != height_) return;
-  HWY_DYNAMIC_DISPATCH(CountNotIn)(labels_.data(), other.labels_.data(), mask, width_, touched_, &added, &overlap);
+  HWY_DYNAMIC_DISPATCH(CountNotIn)(labels_.data(), other.labels_.data(), mask, width_, touched_.y0, touched_.y1,
+                                   row_x0_.data(), row_x1_.data(), &added, &overlap);
 }
 }  // namespace handcap::kernels
 #endif

@@ -152,5 +152,45 @@ TEST(LabelRaster, SimdCountNotInEqualsTheReferenceAndTheUnionArea) {
   }
 }
 
+// The row extents the counts and clear() walk: every labelled pixel lies in
+// its row's extent, whichever fill drew it (the edge walk, or the reference
+// scan line that large polygons fall back to), and clear() leaves no pixel set.
+TEST(LabelRaster, RowExtentsHoldEveryLabelledPixelAndClearResetsAll) {
+  std::mt19937 rng(13);
+  LabelRaster r;
+  r.configure(161, 119);
+  std::vector<float> x, y;
+  for (int trial = 0; trial < 200; ++trial) {
+    for (int p = 0; p < 1 + static_cast<int>(rng() % 6); ++p) {
+      const int n = 3 + static_cast<int>(rng() % 24);  // beyond kMaxRowCrossings too
+      random_polygon(rng, n, x, y);
+      if (rng() % 3 == 0)
+        r.fill_reference(x.data(), y.data(), n, static_cast<uint8_t>(1 + p));
+      else
+        r.fill(x.data(), y.data(), n, static_cast<uint8_t>(1 + p));
+    }
+    int labelled = 0;
+    for (int yy = 0; yy < r.height(); ++yy)
+      for (int xx = 0; xx < r.width(); ++xx) {
+        if (r.at(xx, yy) == 0) continue;
+        ++labelled;
+        ASSERT_GE(xx, r.row_x0(yy)) << "trial " << trial;
+        ASSERT_LE(xx, r.row_x1(yy)) << "trial " << trial;
+        ASSERT_GE(yy, r.touched().y0);
+        ASSERT_LE(yy, r.touched().y1);
+      }
+    std::vector<uint8_t> all(static_cast<size_t>(r.width() * r.height()), 1);
+    int l = -1, o = -1;
+    r.count(all.data(), l, o);
+    ASSERT_EQ(l, labelled) << "trial " << trial;
+    if (rng() % 2 == 0) continue;  // sometimes draw over the previous trial's pixels
+    r.clear();
+    for (int yy = 0; yy < r.height(); ++yy) {
+      ASSERT_GT(r.row_x0(yy), r.row_x1(yy));
+      for (int xx = 0; xx < r.width(); ++xx) ASSERT_EQ(r.at(xx, yy), 0) << "trial " << trial;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace handcap

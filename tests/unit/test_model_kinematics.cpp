@@ -82,6 +82,35 @@ TEST(Kinematics, PatchRectangleCorners) {
   EXPECT_NEAR(p.width_axis.dot(p.normal), 0, 1e-12);
 }
 
+// The one-finger update (used by the per-finger refinement) gives exactly the
+// whole hand's entries of that finger and leaves the other fingers alone.
+TEST(Kinematics, OneFingerUpdateIsExactlyTheWholeHandsForThatFinger) {
+  const HandModel& m = default_hand_model();
+  JointAngles before{}, after{};
+  for (int k = 0; k < kJoints; ++k) {
+    before[k] = 7.0 + 3.3 * k;
+    after[k] = 41.0 - 2.1 * k;
+  }
+  for (int f = 0; f < kFingers; ++f) {
+    JointAngles moved = before;
+    for (int s = 0; s < kJointsPerFinger; ++s) moved[joint_index(f, s)] = after[joint_index(f, s)];
+    HandGeometry g = forward_kinematics(m, before);
+    forward_kinematics_finger(m, moved, f, g);
+    const HandGeometry whole = forward_kinematics(m, moved);
+    const HandGeometry old = forward_kinematics(m, before);
+    for (int p = 0; p < kPatches; ++p) {
+      const HandGeometry& want = p / kPatchesPerFinger == f ? whole : old;
+      for (int c = 0; c < 4; ++c) EXPECT_EQ(g.patches[p].corners[c], want.patches[p].corners[c]) << f << " " << p;
+      EXPECT_EQ(g.patches[p].normal, want.patches[p].normal);
+      EXPECT_EQ(g.patches[p].direction, want.patches[p].direction);
+    }
+    for (int k = 0; k < kKeypoints; ++k) {
+      const HandGeometry& want = k >= 1 + 4 * f && k <= 4 + 4 * f ? whole : old;
+      EXPECT_EQ(g.keypoints[k], want.keypoints[k]) << f << " " << k;
+    }
+  }
+}
+
 TEST(Pose, ProjectionOfPalmFacingCamera) {
   Pose pose;
   pose.tx = 320;
