@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
@@ -29,6 +30,7 @@ struct BenchArgs {
   bool json = false;
   uint64_t synth_seed = 1;
   int spin_us = PipelineRunOptions::kAutoSpin;
+  PinThreads pin = PinThreads::kAuto;
   TrackerCliOptions tracker;
 };
 
@@ -71,6 +73,7 @@ int run_bench(BenchArgs& a) {
   PipelineRunOptions run;
   run.policy = pipeline::OverloadPolicy::kReplay;
   run.idle_spin_us = a.spin_us;
+  run.pin = a.pin;
   std::optional<PoseRecord> init = truth.front();
   const double rss_start = platform::resident_mib();
   const double cpu_start = platform::process_cpu_seconds();
@@ -101,6 +104,12 @@ int run_bench(BenchArgs& a) {
     j["rss_end_mib"] = rss_end;
     j["rss_peak_mib"] = platform::peak_resident_mib();
     j["spin_us"] = a.spin_us;
+    j["pin"] = to_string(a.pin);
+    j["pinned"] = r.layout.pinned;
+    if (r.layout.pinned) {
+      j["stage_cpu"] = r.layout.stage_cpu;
+      j["worker_cpus"] = r.layout.worker_cpus;
+    }
     j["cpu_seconds"] = cpu_seconds;
     j["cpu_cores_busy"] = cpu_load;
     for (const auto& st : rep.stages)
@@ -115,6 +124,11 @@ int run_bench(BenchArgs& a) {
                 static_cast<unsigned long long>(rep.frames_out));
     std::printf("resident memory: %.1f MiB at start, %.1f MiB at end\n", rss_start, rss_end);
     std::printf("cpu: %.1f s for the replay, %.2f cores busy on average\n", cpu_seconds, cpu_load);
+    if (r.layout.pinned)
+      std::printf("threads: stages on CPU %d, weighting workers on CPU(s) %s\n", r.layout.stage_cpu,
+                  fmt::format("{}", fmt::join(r.layout.worker_cpus, ",")).c_str());
+    else
+      std::printf("threads: not pinned\n");
   }
   // The figures of an interrupted run are printed (they cover the frames
   // replayed so far), and the exit code says it was cut short.
@@ -137,6 +151,7 @@ const RegisterCommand reg(
       sub.add_flag("--json", a->json, "One JSON object on stdout");
       sub.add_option("--synth-seed", a->synth_seed, "Seed of the synthetic motion")->capture_default_str();
       add_spin_option(sub, a->spin_us);
+      add_pin_option(sub, a->pin);
       a->tracker.add_to(sub);
       return [a] { return run_bench(*a); };
     },

@@ -22,6 +22,7 @@ struct TrackArgs {
   bool sequential = false;
   double stall_timeout_s = 10.0;
   int spin_us = PipelineRunOptions::kAutoSpin;
+  PinThreads pin = PinThreads::kAuto;
 };
 
 int run_track(TrackArgs& a) {
@@ -54,6 +55,7 @@ int run_track(TrackArgs& a) {
     run.writer = &writer;
     run.policy = in.info.live ? pipeline::OverloadPolicy::kLive : pipeline::OverloadPolicy::kReplay;
     run.idle_spin_us = a.spin_us;
+    run.pin = a.pin;
     const PipelineRunResult r = track_pipelined(in, a.tracker.space(), opts, run);
     s = r.summary;
     if (r.report.frames_dropped > 0) spdlog::warn("{} frames dropped (live source faster than the tracker)", r.report.frames_dropped);
@@ -100,6 +102,7 @@ const RegisterCommand reg(
                      "Live sources: end the run (exit 4) after this many seconds without a frame; 0 = wait forever")
           ->capture_default_str()->check(CLI::Range(0.0, 86400.0));
       add_spin_option(sub, a->spin_us);
+      add_pin_option(sub, a->pin);
       sub.add_flag("--sequential", a->sequential, "Run the stages one after another on one thread (reference mode)");
       sub.add_option("--pose-from", a->pose_from, "Take the global pose of each frame from this pose CSV (articulation only)");
       a->tracker.add_to(sub);

@@ -1,6 +1,7 @@
 // Tracker settings on the command line, shared by track, compare and bench.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <string>
 
@@ -81,6 +82,18 @@ inline void add_spin_option(CLI::App& sub, int& spin_us) {
                  "once (least CPU)")
       ->capture_default_str()
       ->check(CLI::Range(-1, 10000000));
+}
+
+// --pin of the pipelined commands (PipelineRunOptions::pin).
+inline void add_pin_option(CLI::App& sub, PinThreads& pin) {
+  static const std::map<std::string, PinThreads> kChoices = {
+      {"auto", PinThreads::kAuto}, {"on", PinThreads::kOn}, {"off", PinThreads::kOff}};
+  sub.add_option("--pin", pin,
+                 "Thread placement: on = every stage thread on the first allowed CPU and the weighting workers "
+                 "on the others; off = left to the scheduler; auto = on for a camera or paced replay, off for "
+                 "a file read as fast as it decodes")
+      ->transform(CLI::CheckedTransformer(kChoices, CLI::ignore_case))
+      ->default_str("auto");
 }
 
 }  // namespace handcap::app

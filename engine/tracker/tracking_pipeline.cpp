@@ -5,9 +5,13 @@
 #include <chrono>
 #include <cmath>
 
+#include <spdlog/spdlog.h>
+
+#include "engine/pipeline/arena_worker_pinning.hpp"
 #include "engine/pipeline/pipeline.hpp"
 #include "platform/clock/monotonic_clock.hpp"
 #include "platform/errors.hpp"
+#include "platform/thread/thread_util.hpp"
 
 namespace handcap {
 
@@ -203,6 +207,25 @@ int64_t idle_spin_ns_for(int idle_spin_us, const platform::SourceInfo& source) n
   return static_cast<int64_t>(2.0 * interval_s * 1e9);
 }
 
+ThreadLayout thread_layout_for(PinThreads pin, const platform::SourceInfo& source, std::span<const int> cpus) {
+  ThreadLayout layout;
+  const bool wanted = pin == PinThreads::kOn || (pin == PinThreads::kAuto && source.paced);
+  if (!wanted || cpus.size() < 2) return layout;
+  layout.pinned = true;
+  layout.stage_cpu = cpus[0];
+  layout.worker_cpus.assign(cpus.begin() + 1, cpus.end());
+  return layout;
+}
+
+const char* to_string(PinThreads pin) noexcept {
+  switch (pin) {
+    case PinThreads::kAuto: return "auto";
+    case PinThreads::kOn: return "on";
+    case PinThreads::kOff: return "off";
+  }
+  return "auto";
+}
+
 PipelineRunResult track_pipelined(platform::FrameSource& source, const platform::SourceInfo& info,
                                   const HandModel& model, const std::optional<PoseRecord>& init,
                                   const space::ConfigurationSpace& space, const TrackOptions& options,
@@ -236,6 +259,14 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   cfg.section = pipeline::SequentialSection{pose, resample, 1};
   cfg.idle_spin_ns = idle_spin_ns_for(run.idle_spin_us, info);
   cfg.arena_threads = 1;  // the tracker owns the weighting arena (options.threads)
+  const std::vector<int> cpus = platform::allowed_cpus();
+  const ThreadLayout layout = thread_layout_for(run.pin, info, cpus);
+  // Declared after ctx, so it stops observing before the tracker's arena goes.
+  std::unique_ptr<pipeline::ArenaWorkerPinning> worker_pinning;
+  if (layout.pinned) {
+    cfg.cpu_affinity.assign(static_cast<std::size_t>(p.stage_count()) + 1, layout.stage_cpu);
+    worker_pinning = std::make_unique<pipeline::ArenaWorkerPinning>(ctx->tracker.arena(), layout.worker_cpus);
+  }
   p.configure(cfg, [&](TrackerFrame& f) { f.grey.allocate(info.width, info.height); });
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -260,6 +291,9 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
 
   PipelineRunResult out;
   out.report = p.report();
+  out.layout = layout;
+  if (worker_pinning && worker_pinning->workers_failed() > 0)
+    spdlog::warn("pipeline: {} weighting worker(s) could not be pinned", worker_pinning->workers_failed());
   if (out.report.status == pipeline::RunStatus::kFailed)
     throw std::runtime_error("pipeline stage failed: " + out.report.failed_stage);
   TrackSummary& s = out.summary;

@@ -21,6 +21,8 @@
 
 #include <functional>
 #include <optional>
+#include <span>
+#include <vector>
 
 #include "engine/pipeline/pipeline_runtime.hpp"
 #include "engine/tracker/track_loop.hpp"
@@ -30,6 +32,35 @@ namespace handcap {
 // Extra consumer of every finished frame, called on the output thread
 // (e.g. the UDP sink). Must not allocate or block for long.
 using FrameSink = std::function<void(const FrameResult& result, const kernels::GreyView& image, double latency_ms)>;
+
+// Where the pipelined commands put their threads (`--pin`).
+enum class PinThreads : uint8_t {
+  kAuto,  // pinned for a paced source (a camera, a paced replay), else not
+  kOn,    // pinned whenever at least two CPUs are allowed
+  kOff,   // left to the scheduler
+};
+
+// The placement chosen: every stage thread (the source included) on one CPU,
+// the tracker's TBB workers on the others. The stages of one frame run one
+// after another, so one core serves them all, and a hand-off between stages
+// is a switch on that core instead of a wake-up on another; the workers keep
+// the second core for the parallel weighting and refinement. Measured on the
+// 2-core VM, `handcap bench --frames 1300`, eight alternating pairs: pinned,
+// the median was lower in 7, the CPU time in 8 and the p99 in 5
+// (docs/pipeline.md, "Pinning the threads").
+struct ThreadLayout {
+  bool pinned = false;
+  int stage_cpu = -1;
+  std::vector<int> worker_cpus;
+};
+
+// kAuto pins a paced source only: an unpaced file replay is about throughput,
+// and there the decoder and the stages do better sharing the cores as the
+// scheduler sees fit. With fewer than two allowed CPUs nothing is pinned.
+// `cpus`: the allowed CPUs (platform::allowed_cpus()). Allocates.
+ThreadLayout thread_layout_for(PinThreads pin, const platform::SourceInfo& source, std::span<const int> cpus);
+
+const char* to_string(PinThreads pin) noexcept;  // "auto", "on", "off" (the values of --pin)
 
 struct PipelineRunOptions {
   pipeline::OverloadPolicy policy = pipeline::OverloadPolicy::kReplay;  // live for cameras
@@ -48,6 +79,7 @@ struct PipelineRunOptions {
   // the decoder: 5.75 instead of 4.85 ms per PNG frame, docs/pipeline.md).
   static constexpr int kAutoSpin = -1;
   int idle_spin_us = kAutoSpin;
+  PinThreads pin = PinThreads::kAuto;
   FrameSink sink;                  // optional
   ResultWriter* writer = nullptr;  // optional (borrowed)
 };
@@ -55,6 +87,7 @@ struct PipelineRunOptions {
 struct PipelineRunResult {
   TrackSummary summary;
   pipeline::PipelineReport report;
+  ThreadLayout layout;  // as applied
 };
 
 // The poll time PipelineRunOptions::idle_spin_us asks for, in ns, for `source`.

@@ -22,16 +22,22 @@ ThreadStatus current_thread_name(char* out, std::size_t size) noexcept {
 }
 
 ThreadStatus pin_current_thread_to_cpu(int cpu) noexcept {
-  if (cpu < 0 || cpu >= CPU_SETSIZE) return ThreadStatus::kInvalidArgument;
+  return pin_current_thread_to_cpus(std::span<const int>(&cpu, 1));
+}
+
+ThreadStatus pin_current_thread_to_cpus(std::span<const int> cpus) noexcept {
+  if (cpus.empty()) return ThreadStatus::kInvalidArgument;
   cpu_set_t allowed;
   CPU_ZERO(&allowed);
   if (sched_getaffinity(0, sizeof(allowed), &allowed) != 0) return ThreadStatus::kFailed;
-  if (!CPU_ISSET(cpu, &allowed)) return ThreadStatus::kInvalidArgument;
-  cpu_set_t one;
-  CPU_ZERO(&one);
-  CPU_SET(cpu, &one);
-  return pthread_setaffinity_np(pthread_self(), sizeof(one), &one) == 0 ? ThreadStatus::kOk
-                                                                         : ThreadStatus::kFailed;
+  cpu_set_t wanted;
+  CPU_ZERO(&wanted);
+  for (const int cpu : cpus) {
+    if (cpu < 0 || cpu >= CPU_SETSIZE || !CPU_ISSET(cpu, &allowed)) return ThreadStatus::kInvalidArgument;
+    CPU_SET(cpu, &wanted);
+  }
+  return pthread_setaffinity_np(pthread_self(), sizeof(wanted), &wanted) == 0 ? ThreadStatus::kOk
+                                                                               : ThreadStatus::kFailed;
 }
 
 int available_cpu_count() noexcept {
@@ -39,6 +45,16 @@ int available_cpu_count() noexcept {
   CPU_ZERO(&allowed);
   if (sched_getaffinity(0, sizeof(allowed), &allowed) != 0) return 1;
   return std::max(1, CPU_COUNT(&allowed));
+}
+
+std::vector<int> allowed_cpus() {
+  std::vector<int> out;
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof(allowed), &allowed) != 0) return out;
+  for (int cpu = 0; cpu < CPU_SETSIZE; ++cpu)
+    if (CPU_ISSET(cpu, &allowed)) out.push_back(cpu);
+  return out;
 }
 
 }  // namespace handcap::platform

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -105,4 +106,31 @@ TEST(PipelinePlatformThread, NameIsSetAndTruncatedAndPinningChecksTheCpu) {
   });
   t.join();
   EXPECT_GE(available_cpu_count(), 1);
+}
+
+TEST(PipelinePlatformThread, PinningToASetRestrictsTheThreadToExactlyThoseCpus) {
+  using namespace handcap::platform;
+  const std::vector<int> cpus = allowed_cpus();
+  ASSERT_FALSE(cpus.empty());
+  EXPECT_EQ(static_cast<int>(cpus.size()), available_cpu_count());
+  EXPECT_TRUE(std::is_sorted(cpus.begin(), cpus.end()));
+  std::thread t([&] {
+    // The last allowed CPU, then every allowed one: the mask is exactly the set.
+    const std::vector<int> last = {cpus.back()};
+    ASSERT_EQ(pin_current_thread_to_cpus(last), ThreadStatus::kOk);
+    EXPECT_EQ(allowed_cpus(), last);
+    EXPECT_EQ(sched_getcpu(), cpus.back());
+    // Now CPUs outside the thread's allowed set are refused, and nothing changes.
+    if (cpus.size() >= 2) {
+      const std::vector<int> other = {cpus.front()};
+      EXPECT_EQ(pin_current_thread_to_cpus(other), ThreadStatus::kInvalidArgument);
+      EXPECT_EQ(allowed_cpus(), last);
+    }
+    EXPECT_EQ(pin_current_thread_to_cpus(std::span<const int>()), ThreadStatus::kInvalidArgument);
+    const std::vector<int> bad = {cpus.back(), -1};
+    EXPECT_EQ(pin_current_thread_to_cpus(bad), ThreadStatus::kInvalidArgument);
+    EXPECT_EQ(allowed_cpus(), last);
+  });
+  t.join();
+  EXPECT_EQ(allowed_cpus(), cpus) << "another thread's pinning leaves this one alone";
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <sstream>
+#include <vector>
 
 #include "engine/io/pose_csv.hpp"
 #include "engine/model/hand_model.hpp"
@@ -13,6 +14,7 @@
 #include "engine/tracker/result_writer.hpp"
 #include "engine/tracker/track_input.hpp"
 #include "engine/tracker/tracking_pipeline.hpp"
+#include "platform/thread/thread_util.hpp"
 #include "tests/support/test_support.hpp"
 
 namespace handcap {
@@ -51,18 +53,21 @@ TEST(TrackingPipeline, IdenticalToTheSequentialStagesForAnyThreadCount) {
 
   std::vector<std::vector<std::string>> results;
   for (int threads : {1, 2}) {
-    for (bool pipelined : {false, true}) {
+    for (int mode : {0, 1, 2}) {  // sequential; pipelined, threads not pinned; pipelined and pinned
+      const bool pipelined = mode > 0;
       TrackInput in = open_track_input(dir.file("seq"), "", "");
       TrackOptions opt;
       opt.threads = threads;
       opt.edges = edge_params_for(opt);
-      const std::string out = dir.file("est_" + std::to_string(threads) + (pipelined ? "_p" : "_s") + ".csv");
+      const std::string out = dir.file("est_" + std::to_string(threads) + "_" + std::to_string(mode) + ".csv");
       ResultWriter writer;
       writer.open(out, "", in.model, in.info.width, in.info.height, 30.0);
       if (pipelined) {
         PipelineRunOptions run;
         run.writer = &writer;
+        run.pin = mode == 2 ? PinThreads::kOn : PinThreads::kOff;
         const PipelineRunResult r = track_pipelined(in, space, opt, run);
+        EXPECT_EQ(r.layout.pinned, mode == 2 && platform::available_cpu_count() >= 2);
         EXPECT_EQ(r.summary.frames, 24);
         EXPECT_EQ(r.report.frames_dropped, 0u) << "replay never drops";
       } else {
@@ -76,7 +81,7 @@ TEST(TrackingPipeline, IdenticalToTheSequentialStagesForAnyThreadCount) {
   }
   for (size_t k = 1; k < results.size(); ++k) EXPECT_EQ(results[k], results[0]) << "run " << k;
   // The blanked frames were reported as such and the rest tracked.
-  const auto rows = read_pose_csv(dir.file("est_1_s.csv"));
+  const auto rows = read_pose_csv(dir.file("est_1_0.csv"));
   ASSERT_EQ(rows.size(), 24u);
 }
 
@@ -94,6 +99,32 @@ TEST(TrackingPipeline, PollsTwoFrameIntervalsForPacedSourcesOnlyUnlessTold) {
   EXPECT_EQ(idle_spin_ns_for(PipelineRunOptions::kAutoSpin, camera), int64_t{66'666'666});
   camera.fps = 1;  // slow cameras: at most 200 ms
   EXPECT_EQ(idle_spin_ns_for(PipelineRunOptions::kAutoSpin, camera), int64_t{200'000'000});
+}
+
+TEST(TrackingPipeline, PinsStagesToTheFirstCpuAndWorkersToTheRestForPacedSourcesOnlyUnlessTold) {
+  platform::SourceInfo camera;
+  camera.paced = true;
+  platform::SourceInfo file = camera;
+  file.paced = false;
+  const std::vector<int> two = {0, 1}, four = {2, 5, 6, 7}, one = {3};
+
+  ThreadLayout l = thread_layout_for(PinThreads::kAuto, camera, two);
+  EXPECT_TRUE(l.pinned);
+  EXPECT_EQ(l.stage_cpu, 0);
+  EXPECT_EQ(l.worker_cpus, std::vector<int>({1}));
+  l = thread_layout_for(PinThreads::kAuto, file, two);
+  EXPECT_FALSE(l.pinned) << "a file replayed as fast as it decodes is left to the scheduler";
+  EXPECT_TRUE(l.worker_cpus.empty());
+  l = thread_layout_for(PinThreads::kOn, file, four);
+  EXPECT_TRUE(l.pinned);
+  EXPECT_EQ(l.stage_cpu, 2);
+  EXPECT_EQ(l.worker_cpus, std::vector<int>({5, 6, 7}));
+  EXPECT_FALSE(thread_layout_for(PinThreads::kOn, camera, one).pinned) << "one CPU: nothing to separate";
+  EXPECT_FALSE(thread_layout_for(PinThreads::kOff, camera, two).pinned);
+
+  EXPECT_STREQ(to_string(PinThreads::kAuto), "auto");
+  EXPECT_STREQ(to_string(PinThreads::kOn), "on");
+  EXPECT_STREQ(to_string(PinThreads::kOff), "off");
 }
 
 }  // namespace

@@ -5,22 +5,27 @@
 # must stay below MAX_EXTRA in total (a constant, not a rate: 0 per frame is
 # the design, docs/pipeline.md).
 #
-#   check_alloc_growth.sh HANDCAP SHIM FRAMES_SHORT FRAMES_LONG MAX_EXTRA
+#   check_alloc_growth.sh HANDCAP SHIM FRAMES_SHORT FRAMES_LONG MAX_EXTRA [BENCH_ARG ...]
+#
+# BENCH_ARGs are passed on to both runs (e.g. --pin on).
 #
 # Both frame counts must be multiples of --rendered (60): bench then replays
 # exactly that many (it plays whole back-and-forth passes and otherwise stops
 # a few in-flight frames late, e.g. 100007 for --frames 100000).
 set -eu
 handcap=$1 shim=$2 short=$3 long=$4 max_extra=$5
+shift 5
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/handcap-alloc-XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 
-count() {  # frames -> allocations from main on
-  HANDCAP_ALLOC_COUNT_OUT="$tmp/$1.txt" HANDCAP_ALLOC_COUNT_SITES="$tmp/$1.sites" LD_PRELOAD="$shim" \
-    "$handcap" -q bench --frames "$1" --fps 0 --rendered 60 --json >"$tmp/$1.json"
-  grep -q "\"frames\": $1," "$tmp/$1.json" || { echo "bench did not replay $1 frames:"; cat "$tmp/$1.json"; exit 1; }
-  grep -q "^main_seen 1$" "$tmp/$1.txt" || { echo "FAIL: the shim did not see main start"; cat "$tmp/$1.txt"; exit 1; }
-  awk '$1 == "total" { print $2 }' "$tmp/$1.txt"
+count() {  # frames [bench args] -> allocations from main on
+  n=$1
+  shift
+  HANDCAP_ALLOC_COUNT_OUT="$tmp/$n.txt" HANDCAP_ALLOC_COUNT_SITES="$tmp/$n.sites" LD_PRELOAD="$shim" \
+    "$handcap" -q bench --frames "$n" --fps 0 --rendered 60 --json "$@" >"$tmp/$n.json"
+  grep -q "\"frames\": $n," "$tmp/$n.json" || { echo "bench did not replay $n frames:"; cat "$tmp/$n.json"; exit 1; }
+  grep -q "^main_seen 1$" "$tmp/$n.txt" || { echo "FAIL: the shim did not see main start"; cat "$tmp/$n.txt"; exit 1; }
+  awk '$1 == "total" { print $2 }' "$tmp/$n.txt"
 }
 
 # The call stacks (6 frames above operator new) whose counts grew, most first,
@@ -41,8 +46,8 @@ show_grown_sites() {
     done
 }
 
-a=$(count "$short")
-b=$(count "$long")
+a=$(count "$short" "$@")
+b=$(count "$long" "$@")
 echo "allocations: $a for $short frames, $b for $long frames (counts: $tmp/*.txt)"
 cat "$tmp/$long.txt"
 # The allocations made while the libraries load are left out (the shim counts
