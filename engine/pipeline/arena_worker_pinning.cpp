@@ -2,8 +2,8 @@
 
 #include <unistd.h>
 
-#include <span>
 #include <algorithm>
+#include <span>
 #include <stdexcept>
 #include <utility>
 
