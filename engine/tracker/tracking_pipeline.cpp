@@ -7,8 +7,8 @@
 
 #include <spdlog/spdlog.h>
 
-#include "engine/pipeline/arena_worker_pinning.hpp"
 #include "engine/pipeline/pipeline.hpp"
+#include "engine/pipeline/tbb_worker_pinning.hpp"
 #include "platform/clock/monotonic_clock.hpp"
 #include "platform/errors.hpp"
 #include "platform/thread/thread_util.hpp"
@@ -261,11 +261,14 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   cfg.arena_threads = 1;  // the tracker owns the weighting arena (options.threads)
   const std::vector<int> cpus = platform::allowed_cpus();
   const ThreadLayout layout = thread_layout_for(run.pin, info, cpus);
-  // Declared after ctx, so it stops observing before the tracker's arena goes.
-  std::unique_ptr<pipeline::ArenaWorkerPinning> worker_pinning;
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  for (const int cpu : cpus) CPU_SET(cpu, &allowed);
   if (layout.pinned) {
     cfg.cpu_affinity.assign(static_cast<std::size_t>(p.stage_count()) + 1, layout.stage_cpu);
-    worker_pinning = std::make_unique<pipeline::ArenaWorkerPinning>(ctx->tracker.arena(), layout.worker_cpus);
+    const pipeline::WorkerPinning w = pipeline::pin_tbb_workers(layout.worker_cpus);
+    if (w.applied < w.workers)
+      spdlog::warn("pipeline: {} of {} TBB worker threads could not be pinned", w.workers - w.applied, w.workers);
   }
   p.configure(cfg, [&](TrackerFrame& f) { f.grey.allocate(info.width, info.height); });
 
@@ -292,8 +295,8 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   PipelineRunResult out;
   out.report = p.report();
   out.layout = layout;
-  if (worker_pinning && worker_pinning->workers_failed() > 0)
-    spdlog::warn("pipeline: {} weighting worker(s) could not be pinned", worker_pinning->workers_failed());
+  // The workers serve the whole process: give them their CPUs back.
+  if (layout.pinned) pipeline::set_tbb_worker_affinity(allowed);
   if (out.report.status == pipeline::RunStatus::kFailed)
     throw std::runtime_error("pipeline stage failed: " + out.report.failed_stage);
   TrackSummary& s = out.summary;

@@ -1,0 +1,73 @@
+// engine/pipeline/tbb_worker_pinning.hpp: every TBB worker thread runs on the
+// CPUs given, the calling thread is left alone, and the workers get their
+// CPUs back.
+#include <chrono>
+#include <mutex>
+#include <vector>
+
+#include <sched.h>
+
+#include <gtest/gtest.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "engine/pipeline/tbb_worker_pinning.hpp"
+#include "platform/thread/thread_util.hpp"
+
+namespace handcap::pipeline {
+namespace {
+
+struct Seen {
+  std::mutex mutex;
+  std::vector<std::vector<int>> worker_masks;  // one entry per task a worker ran
+};
+
+// Runs enough slow-ish tasks in a 2-thread arena (the tracker's shape) that
+// a worker takes some, and records the allowed CPUs of each worker task.
+void run_and_record(Seen& seen) {
+  tbb::task_arena arena(2);
+  arena.execute([&] {
+    tbb::parallel_for(0, 400, [&](int) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(200);
+      while (std::chrono::steady_clock::now() < until) {
+      }
+      if (tbb::this_task_arena::current_thread_index() == 0) return;
+      std::vector<int> mask = platform::allowed_cpus();
+      std::lock_guard<std::mutex> lock(seen.mutex);
+      seen.worker_masks.push_back(std::move(mask));
+    });
+  });
+}
+
+TEST(TbbWorkerPinning, EveryWorkerRunsOnTheGivenCpusUntilItsCpusAreGivenBack) {
+  const std::vector<int> cpus = platform::allowed_cpus();
+  if (cpus.size() < 2) GTEST_SKIP() << "one CPU: no worker to pin";
+  cpu_set_t original;
+  CPU_ZERO(&original);
+  ASSERT_EQ(sched_getaffinity(0, sizeof(original), &original), 0);
+  const std::vector<int> target = {cpus.back()};
+
+  const WorkerPinning pinned = pin_tbb_workers(target);
+  if (pinned.workers == 0) GTEST_SKIP() << "TBB has no worker thread here";
+  EXPECT_EQ(pinned.applied, pinned.workers);
+  EXPECT_EQ(platform::allowed_cpus(), cpus) << "the calling thread is the pipeline's to place";
+  Seen during;
+  run_and_record(during);
+  ASSERT_FALSE(during.worker_masks.empty()) << "no worker joined the arena";
+  for (const auto& m : during.worker_masks) EXPECT_EQ(m, target);
+
+  const WorkerPinning restored = set_tbb_worker_affinity(original);
+  EXPECT_EQ(restored.applied, restored.workers);
+  Seen after;
+  run_and_record(after);
+  for (const auto& m : after.worker_masks) EXPECT_EQ(m, cpus);
+}
+
+TEST(TbbWorkerPinning, NoCpuGivenPinsNothing) {
+  const WorkerPinning w = pin_tbb_workers({});
+  EXPECT_EQ(w.applied, 0);
+  EXPECT_EQ(w.workers, 0);
+}
+
+}  // namespace
+}  // namespace handcap::pipeline
