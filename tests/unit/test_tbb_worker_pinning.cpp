@@ -1,8 +1,10 @@
 // engine/pipeline/tbb_worker_pinning.hpp: every TBB worker thread runs on the
 // CPUs given, the calling thread is left alone, and the workers get their
 // CPUs back.
+#include <atomic>
 #include <chrono>
 #include <mutex>
+#include <thread>
 #include <vector>
 
 #include <sched.h>
@@ -22,20 +24,25 @@ struct Seen {
   std::vector<std::vector<int>> worker_masks;  // one entry per task a worker ran
 };
 
-// Runs enough slow-ish tasks in a 2-thread arena (the tracker's shape) that
-// a worker takes some, and records the allowed CPUs of each worker task.
+// Runs two tasks in a 2-thread arena (the tracker's shape), each held until
+// both have started (at most 10 s: a loaded machine may be slow to lend the
+// worker its core), so the worker runs one; records the worker's allowed CPUs.
 void run_and_record(Seen& seen) {
   tbb::task_arena arena(2);
+  std::atomic<int> started{0};
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   arena.execute([&] {
-    tbb::parallel_for(0, 400, [&](int) {
-      const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(200);
-      while (std::chrono::steady_clock::now() < until) {
-      }
-      if (tbb::this_task_arena::current_thread_index() == 0) return;
-      std::vector<int> mask = platform::allowed_cpus();
-      std::lock_guard<std::mutex> lock(seen.mutex);
-      seen.worker_masks.push_back(std::move(mask));
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<int>(0, 2, 1),
+        [&](const tbb::blocked_range<int>&) {
+          started.fetch_add(1);
+          while (started.load() < 2 && std::chrono::steady_clock::now() < until) std::this_thread::yield();
+          if (tbb::this_task_arena::current_thread_index() == 0) return;
+          std::vector<int> mask = platform::allowed_cpus();
+          std::lock_guard<std::mutex> lock(seen.mutex);
+          seen.worker_masks.push_back(std::move(mask));
+        },
+        tbb::simple_partitioner());
   });
 }
 
@@ -47,7 +54,7 @@ TEST(TbbWorkerPinning, EveryWorkerRunsOnTheGivenCpusUntilItsCpusAreGivenBack) {
   ASSERT_EQ(sched_getaffinity(0, sizeof(original), &original), 0);
   const std::vector<int> target = {cpus.back()};
 
-  const WorkerPinning pinned = pin_tbb_workers(target);
+  const WorkerPinning pinned = pin_tbb_workers(target, 10000);  // a loaded machine is slow to lend the worker a core
   if (pinned.workers == 0) GTEST_SKIP() << "TBB has no worker thread here";
   EXPECT_EQ(pinned.applied, pinned.workers);
   EXPECT_EQ(platform::allowed_cpus(), cpus) << "the calling thread is the pipeline's to place";
@@ -56,10 +63,11 @@ TEST(TbbWorkerPinning, EveryWorkerRunsOnTheGivenCpusUntilItsCpusAreGivenBack) {
   ASSERT_FALSE(during.worker_masks.empty()) << "no worker joined the arena";
   for (const auto& m : during.worker_masks) EXPECT_EQ(m, target);
 
-  const WorkerPinning restored = set_tbb_worker_affinity(original);
+  const WorkerPinning restored = set_tbb_worker_affinity(original, 10000);
   EXPECT_EQ(restored.applied, restored.workers);
   Seen after;
   run_and_record(after);
+  ASSERT_FALSE(after.worker_masks.empty()) << "no worker joined the arena";
   for (const auto& m : after.worker_masks) EXPECT_EQ(m, cpus);
 }
 
