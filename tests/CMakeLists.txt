@@ -66,7 +66,7 @@ if(NOT HANDCAP_SANITIZE AND NOT (CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_E
   # About 12 s on 2 cores (both runs): not labelled slow.
   set_tests_properties(AllocCount.BenchAllocationsDoNotGrowWithTheFrameCount PROPERTIES TIMEOUT 900)
   # The same with the threads pinned, as a paced run is by default (the
-  # worker-pinning observer runs on every arena entry: it must not allocate).
+  # workers are pinned before the first frame: nothing per frame).
   add_test(NAME AllocCount.PinnedBenchAllocationsDoNotGrowWithTheFrameCount
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/alloc_count/check_alloc_growth.sh
             $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_alloc_count> 300 900 20 --pin on)
