@@ -3,6 +3,8 @@
 #include <atomic>
 #include <thread>
 
+#include <sched.h>
+
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -10,6 +12,8 @@
 #include "platform/clock/monotonic_clock.hpp"
 
 namespace handcap::pipeline {
+
+namespace {
 
 WorkerPinning set_tbb_worker_affinity(const cpu_set_t& mask, int timeout_ms) {
   WorkerPinning out;
@@ -40,6 +44,8 @@ WorkerPinning set_tbb_worker_affinity(const cpu_set_t& mask, int timeout_ms) {
   out.applied = applied.load();
   return out;
 }
+
+}  // namespace
 
 WorkerPinning pin_tbb_workers(std::span<const int> cpus, int timeout_ms) {
   cpu_set_t mask;

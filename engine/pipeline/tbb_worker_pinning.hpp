@@ -22,8 +22,6 @@
 
 #include <span>
 
-#include <sched.h>
-
 namespace handcap::pipeline {
 
 struct WorkerPinning {
@@ -32,9 +30,8 @@ struct WorkerPinning {
 };
 
 // Restricts every TBB worker thread to `cpus` (0-based; must be allowed).
+// Giving the workers back every CPU the process may use is the same call
+// with platform::allowed_cpus() read before pinning.
 WorkerPinning pin_tbb_workers(std::span<const int> cpus, int timeout_ms = 200);
-// Gives every TBB worker thread the CPUs in `mask` (e.g. the process's
-// allowed set, read before pinning).
-WorkerPinning set_tbb_worker_affinity(const cpu_set_t& mask, int timeout_ms = 200);
 
 }  // namespace handcap::pipeline

@@ -261,9 +261,6 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   cfg.arena_threads = 1;  // the tracker owns the weighting arena (options.threads)
   const std::vector<int> cpus = platform::allowed_cpus();
   const ThreadLayout layout = thread_layout_for(run.pin, info, cpus);
-  cpu_set_t allowed;
-  CPU_ZERO(&allowed);
-  for (const int cpu : cpus) CPU_SET(cpu, &allowed);
   if (layout.pinned) {
     cfg.cpu_affinity.assign(static_cast<std::size_t>(p.stage_count()) + 1, layout.stage_cpu);
     const pipeline::WorkerPinning w = pipeline::pin_tbb_workers(layout.worker_cpus);
@@ -296,7 +293,7 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   out.report = p.report();
   out.layout = layout;
   // The workers serve the whole process: give them their CPUs back.
-  if (layout.pinned) pipeline::set_tbb_worker_affinity(allowed);
+  if (layout.pinned) pipeline::pin_tbb_workers(cpus);
   if (out.report.status == pipeline::RunStatus::kFailed)
     throw std::runtime_error("pipeline stage failed: " + out.report.failed_stage);
   TrackSummary& s = out.summary;

@@ -7,8 +7,6 @@
 #include <thread>
 #include <vector>
 
-#include <sched.h>
-
 #include <gtest/gtest.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -49,9 +47,6 @@ void run_and_record(Seen& seen) {
 TEST(TbbWorkerPinning, EveryWorkerRunsOnTheGivenCpusUntilItsCpusAreGivenBack) {
   const std::vector<int> cpus = platform::allowed_cpus();
   if (cpus.size() < 2) GTEST_SKIP() << "one CPU: no worker to pin";
-  cpu_set_t original;
-  CPU_ZERO(&original);
-  ASSERT_EQ(sched_getaffinity(0, sizeof(original), &original), 0);
   const std::vector<int> target = {cpus.back()};
 
   const WorkerPinning pinned = pin_tbb_workers(target, 10000);  // a loaded machine is slow to lend the worker a core
@@ -63,7 +58,7 @@ TEST(TbbWorkerPinning, EveryWorkerRunsOnTheGivenCpusUntilItsCpusAreGivenBack) {
   ASSERT_FALSE(during.worker_masks.empty()) << "no worker joined the arena";
   for (const auto& m : during.worker_masks) EXPECT_EQ(m, target);
 
-  const WorkerPinning restored = set_tbb_worker_affinity(original, 10000);
+  const WorkerPinning restored = pin_tbb_workers(cpus, 10000);  // every allowed CPU back
   EXPECT_EQ(restored.applied, restored.workers);
   Seen after;
   run_and_record(after);
