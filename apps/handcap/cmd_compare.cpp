@@ -1,8 +1,22 @@
 // handcap compare: the three articulation samplers of the paper's section 6.2
 // (random search 5000, CONDENSATION 3000, the manifold method) on one
 // sequence, side by side: accuracy figures and milliseconds per frame.
+//
+// The baselines are the paper's schemes for the local motion: random search
+// and CONDENSATION in the configuration space, their estimate taken as the
+// finger articulation. "Since it makes use of no constraints" (section 6.2):
+// they do not get the joint-space refinement, whose priors (DIP-PIP
+// coupling, MCP hyperextension, abduction of a curled finger) are
+// anatomical constraints of this tracker's own local estimator. The
+// manifold method is the tracker as it runs by default. --refine-baselines
+// gives the baselines the same refinement (an ablation: docs/tuning.md,
+// "handcap compare").
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <optional>
 #include <string_view>
 
 #include <fmt/format.h>
@@ -19,32 +33,59 @@
 namespace handcap::app {
 namespace {
 
+// A fresh folder under the system temp dir, removed with what it holds.
+class ScratchDir {
+ public:
+  ScratchDir() {
+    std::string templ = (std::filesystem::temp_directory_path() / "handcap-compare-XXXXXX").string();
+    if (!::mkdtemp(templ.data())) throw OutputError(templ + ": cannot create a temporary folder: " + std::strerror(errno));
+    path_ = templ;
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
 struct CompareArgs {
   std::string sequence, out_dir;
   TrackerCliOptions tracker;
   bool json = false;
+  bool refine_baselines = false;
 };
 
 struct MethodRun {
   std::string name;
   int particles = 0;
+  bool refined = false;
   AccuracyReport accuracy;
   TrackSummary summary;
 };
 
 int run_compare(CompareArgs& a) {
   std::vector<MethodRun> runs;
-  const std::string dir = a.out_dir.empty() ? (std::filesystem::temp_directory_path() / "handcap-compare").string()
-                                            : a.out_dir;
+  // Without --out-dir the pose files go to a folder of this run's own
+  // (removed at the end), so that two runs at once cannot mix their files.
+  std::string dir = a.out_dir;
+  std::optional<ScratchDir> scratch;
+  if (dir.empty()) dir = scratch.emplace().path();
   std::filesystem::create_directories(dir);
   for (const char* method : {"random", "condensation", "manifold"}) {
     TrackerCliOptions cli = a.tracker;
     cli.method = method;
     // The baselines at the paper's sample counts, the manifold method at
     // --particles (or its default).
-    if (std::string_view(method) != "manifold") cli.particles = 0;
+    const bool baseline = std::string_view(method) != "manifold";
+    if (baseline) cli.particles = 0;
     TrackOptions opts;
     cli.apply(opts);
+    if (baseline && !a.refine_baselines) opts.params.refine.enabled = false;
     TrackInput in = open_track_input(a.sequence, "", "");
     if (in.truth_path.empty()) throw InputError(a.sequence + ": the sequence has no ground truth to compare against");
     const std::string out = (std::filesystem::path(dir) / (std::string(method) + ".csv")).string();
@@ -56,6 +97,7 @@ int run_compare(CompareArgs& a) {
     MethodRun run;
     run.name = method;
     run.particles = opts.params.filter.particles;
+    run.refined = opts.params.refine.enabled;
     run.summary = track_sequential(in, a.tracker.space(), opts, writer);
     progress.finish();
     if (!writer.close()) throw OutputError(out + ": write failed");
@@ -67,6 +109,7 @@ int run_compare(CompareArgs& a) {
     for (const auto& r : runs)
       j.push_back({{"method", r.name},
                    {"particles", r.particles},
+                   {"refined", r.refined},
                    {"ms_per_frame", r.summary.track_ms_mean},
                    {"accuracy", nlohmann::ordered_json::parse(accuracy_json(r.accuracy))}});
     std::printf("%s\n", j.dump(2).c_str());
@@ -74,6 +117,9 @@ int run_compare(CompareArgs& a) {
   }
   std::string t = fmt::format("{:<28}", "method (samples)");
   for (const auto& r : runs) t += fmt::format(" {:>18}", fmt::format("{} ({})", r.name, r.particles));
+  t += "\n";
+  t += fmt::format("{:<28}", "joint refinement");
+  for (const auto& r : runs) t += fmt::format(" {:>18}", r.refined ? "yes" : "no");
   t += "\n";
   auto row = [&](std::string_view name, auto value) {
     t += fmt::format("{:<28}", name);
@@ -97,6 +143,9 @@ const RegisterCommand reg(
       sub.add_option("SEQ_DIR", a->sequence, "Sequence folder with ground truth")->required();
       sub.add_option("--out-dir", a->out_dir, "Keep each method's pose CSV here");
       sub.add_flag("--json", a->json, "Print JSON instead of the table");
+      sub.add_flag("--refine-baselines", a->refine_baselines,
+                   "Give random search and CONDENSATION the manifold method's joint refinement too (the paper's "
+                   "baselines have none)");
       a->tracker.add_to(sub, true);
       return [a] { return run_compare(*a); };
     },

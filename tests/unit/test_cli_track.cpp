@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstring>
 #include <filesystem>
+#include <map>
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -290,6 +291,75 @@ TEST(CliCompare, ParticlesSetTheManifoldMethodsCountAndMethodIsNotAnOption) {
   }
   EXPECT_EQ(test::run_handcap("compare " + quoted(seq) + " --method random", nullptr, &err), exit_code::kUsage);
   EXPECT_NE(err.find("--method"), std::string::npos) << err;
+}
+
+TEST(CliCompare, BaselinesRunWithoutTheRefinementUnlessAskedAndNoRefineTurnsItOffForAll) {
+  // Section 6.2's baselines are samplers "with no constraints": by default
+  // only the manifold method is refined; --refine-baselines refines all
+  // three (and changes the baselines' estimates); --no-refine none.
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 3);
+  auto refined_flags = [&](const std::string& extra, const std::string& out_dir) {
+    std::string out, err;
+    EXPECT_EQ(test::run_handcap("compare " + quoted(seq) + " --json --particles 12 --out-dir " + quoted(out_dir) + extra,
+                                &out, &err),
+              0)
+        << err;
+    std::map<std::string, bool> flags;
+    for (const auto& m : nlohmann::json::parse(out)) flags[m.at("method")] = m.at("refined").get<bool>();
+    return flags;
+  };
+  const std::string plain = d.path() + "/plain", refined = d.path() + "/refined", none = d.path() + "/none";
+  const auto by_default = refined_flags("", plain);
+  EXPECT_FALSE(by_default.at("random"));
+  EXPECT_FALSE(by_default.at("condensation"));
+  EXPECT_TRUE(by_default.at("manifold"));
+  const auto all = refined_flags(" --refine-baselines", refined);
+  EXPECT_TRUE(all.at("random"));
+  EXPECT_TRUE(all.at("condensation"));
+  EXPECT_TRUE(all.at("manifold"));
+  const auto off = refined_flags(" --no-refine", none);
+  EXPECT_FALSE(off.at("random"));
+  EXPECT_FALSE(off.at("condensation"));
+  EXPECT_FALSE(off.at("manifold"));
+  // The flag reaches the tracker: the refined baseline's joints differ, the
+  // manifold method's do not (latency_ms differs between runs: joints only).
+  auto joints = [](const std::string& csv) {
+    std::vector<JointAngles> j;
+    for (const auto& r : read_pose_csv(csv)) j.push_back(r.joints);
+    return j;
+  };
+  EXPECT_NE(joints(plain + "/random.csv"), joints(refined + "/random.csv"));
+  EXPECT_NE(joints(plain + "/condensation.csv"), joints(refined + "/condensation.csv"));
+  EXPECT_EQ(joints(plain + "/manifold.csv"), joints(refined + "/manifold.csv"));
+  EXPECT_NE(joints(plain + "/manifold.csv"), joints(none + "/manifold.csv"));
+}
+
+TEST(CliCompare, TwoRunsAtOnceKeepTheirFilesApartAndLeaveNoneBehind) {
+  // Without --out-dir each run writes its pose files to a temporary folder
+  // of its own and removes it (a shared fixed folder mixed the files of runs
+  // at once: "expected 73 fields, got 50").
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 6);
+  const std::string tmp = d.file("tmp");
+  std::filesystem::create_directories(tmp);
+  const char* old_tmpdir = std::getenv("TMPDIR");
+  const std::string saved = old_tmpdir ? old_tmpdir : "";
+  ::setenv("TMPDIR", tmp.c_str(), 1);
+  std::vector<std::unique_ptr<test::RunningHandcap>> runs;
+  for (int k = 0; k < 2; ++k)
+    runs.push_back(std::make_unique<test::RunningHandcap>(
+        std::vector<std::string>{"compare", seq, "--json", "--particles", "12", "--threads", "1"},
+        d.file("out" + std::to_string(k)), d.file("err" + std::to_string(k))));
+  if (old_tmpdir) ::setenv("TMPDIR", saved.c_str(), 1); else ::unsetenv("TMPDIR");
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(runs[k]->started());
+    EXPECT_EQ(runs[k]->wait(300), 0) << test::read_file(d.file("err" + std::to_string(k)));
+    const auto j = nlohmann::json::parse(test::read_file(d.file("out" + std::to_string(k))));
+    ASSERT_EQ(j.size(), 3u);
+    for (const auto& m : j) EXPECT_EQ(m.at("accuracy").at("frames").get<int>(), 6) << m.at("method");
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(tmp));
 }
 
 }  // namespace
