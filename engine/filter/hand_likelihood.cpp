@@ -18,6 +18,14 @@ inline int32_t to_fixed(double v) noexcept {
   return static_cast<int32_t>(f >= 0.0 ? f + 0.5 : f - 0.5);
 }
 
+// (int) floor(v) for |v| < 2^31 without floor (a call or a dozen
+// instructions on the baseline x86-64, which has no roundsd); exact:
+// truncation, one less when it rounded up.
+inline int floor_to_int(double v) noexcept {
+  const int t = static_cast<int>(v);
+  return t - (static_cast<double>(t) > v ? 1 : 0);
+}
+
 // Image point to raster coordinates (pixel centres of a 1/scale raster).
 inline void to_raster(const Eigen::Vector2d& img, double inv_scale, float& rx, float& ry) noexcept {
   rx = static_cast<float>((img.x() + 0.5) * inv_scale - 0.5);
@@ -196,8 +204,8 @@ void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, co
     bool visible = len >= 2.0 && q.x() >= 0 && q.y() >= 0 && q.x() <= width_ - 1 && q.y() <= height_ - 1;
     if (visible) {
       const Eigen::Vector2d probe = q + probe_step;
-      const int rx = static_cast<int>(std::floor((probe.x() + 0.5) * inv));
-      const int ry = static_cast<int>(std::floor((probe.y() + 0.5) * inv));
+      const int rx = floor_to_int((probe.x() + 0.5) * inv);
+      const int ry = floor_to_int((probe.y() + 0.5) * inv);
       visible = label_at(rx, ry) == label;
     }
     if (visible) {

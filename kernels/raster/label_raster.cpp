@@ -13,6 +13,8 @@ void LabelRaster::configure(int width, int height) {
   crossings_.assign(kMaxRasterVertices, 0.f);
   row_crossings_.assign(static_cast<std::size_t>(height_) * kMaxRowCrossings, 0.f);
   row_counts_.assign(static_cast<std::size_t>(height_), 0);
+  row_rising_.assign(static_cast<std::size_t>(height_), 0.f);
+  row_falling_.assign(static_cast<std::size_t>(height_), 0.f);
   row_x0_.assign(static_cast<std::size_t>(height_), width_);
   row_x1_.assign(static_cast<std::size_t>(height_), -1);
   touched_ = PixelBox{};
@@ -55,6 +57,10 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
   const int row0 = static_cast<int>(std::clamp(std::ceil(ymin), 0.f, hmax));
   const int row1 = static_cast<int>(std::clamp(std::ceil(ymax), 0.f, hmax)) - 1;
   if (row0 > row1) return;
+  if (is_y_monotone(py, n)) {
+    fill_y_monotone(px, py, n, row0, row1, label);
+    return;
+  }
   uint8_t* counts = row_counts_.data();
   float* xs = row_crossings_.data();
   std::fill(counts + row0, counts + row1 + 1, uint8_t{0});
@@ -70,7 +76,7 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
       xs[static_cast<std::size_t>(y) * kMaxRowCrossings + counts[y]++] = px[j] + (fy - y0) * slope;
     }
   }
-  int bx0 = width_, bx1 = -1, by0 = -1, by1 = -1;
+  PixelBox box;  // what this polygon paints
   for (int y = row0; y <= row1; ++y) {
     const int m = counts[y];
     float* rx = xs + static_cast<std::size_t>(y) * kMaxRowCrossings;
@@ -83,29 +89,109 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
     for (int k = 0; k + 1 < m; k += 2) {
       const int xa = static_cast<int>(std::clamp(std::ceil(rx[k]), 0.f, static_cast<float>(width_)));
       const int xb = static_cast<int>(std::clamp(std::ceil(rx[k + 1]), 0.f, static_cast<float>(width_))) - 1;
-      if (xa > xb) continue;
-      // Finger patches give spans of a few pixels: a plain loop beats a
-      // memset call there.
-      if (xb - xa < 32)
-        for (int x = xa; x <= xb; ++x) row[x] = label;
-      else
-        std::memset(row + xa, label, static_cast<std::size_t>(xb - xa + 1));
-      extend_row(y, xa, xb);
-      bx0 = std::min(bx0, xa);
-      bx1 = std::max(bx1, xb);
-      if (by0 < 0) by0 = y;
-      by1 = y;
+      paint_span(row, y, xa, xb, label, box);
     }
   }
-  if (by0 < 0) return;
-  if (touched_.empty()) {
-    touched_ = {bx0, by0, bx1, by1};
+  merge_touched(box);
+}
+
+void LabelRaster::paint_span(uint8_t* row, int y, int xa, int xb, uint8_t label, PixelBox& box) noexcept {
+  if (xa > xb) return;
+  // Finger patches give spans of a few pixels: a plain loop beats a memset
+  // call there.
+  if (xb - xa < 32)
+    for (int x = xa; x <= xb; ++x) row[x] = label;
+  else
+    std::memset(row + xa, label, static_cast<std::size_t>(xb - xa + 1));
+  extend_row(y, xa, xb);
+  if (box.empty()) {
+    box = {xa, y, xb, y};
   } else {
-    touched_.x0 = std::min(touched_.x0, bx0);
-    touched_.x1 = std::max(touched_.x1, bx1);
-    touched_.y0 = std::min(touched_.y0, by0);
-    touched_.y1 = std::max(touched_.y1, by1);
+    box.x0 = std::min(box.x0, xa);
+    box.x1 = std::max(box.x1, xb);
+    box.y1 = y;  // rows are painted top to bottom
   }
+}
+
+void LabelRaster::merge_touched(const PixelBox& box) noexcept {
+  if (box.empty()) return;
+  if (touched_.empty()) {
+    touched_ = box;
+  } else {
+    touched_.x0 = std::min(touched_.x0, box.x0);
+    touched_.x1 = std::max(touched_.x1, box.x1);
+    touched_.y0 = std::min(touched_.y0, box.y0);
+    touched_.y1 = std::max(touched_.y1, box.y1);
+  }
+}
+
+namespace {
+
+// (int) clamp(ceil(x), 0, hi) for hi a whole number below 2^24, without
+// ceil (a dozen instructions on the baseline x86-64, which has no roundss):
+// clamping first does not change the result (ceil is monotone and keeps
+// whole numbers), and on [0, hi] truncation is floor, exact in float. A NaN
+// (only from vertices beyond 1e38) gives 0 instead of an undefined cast.
+inline int ceil_in_range(float x, float hi) noexcept {
+  const float v = x > 0.f ? (x < hi ? x : hi) : 0.f;
+  const int t = static_cast<int>(v);
+  return t + (static_cast<float>(t) < v ? 1 : 0);
+}
+
+}  // namespace
+
+// True when the cyclic sequence py[0..n) rises and falls at most once
+// (equal neighbours ignored): every convex polygon, e.g. a projected patch.
+bool LabelRaster::is_y_monotone(const float* py, int n) noexcept {
+  int changes = 0, first = 0, last = 0;
+  for (int i = 0; i < n; ++i) {
+    const float a = py[i], b = py[i + 1 < n ? i + 1 : 0];
+    const int dir = (b > a) - (b < a);
+    if (dir == 0) continue;
+    if (first == 0) first = dir;
+    else if (dir != last) ++changes;
+    last = dir;
+  }
+  if (first != 0 && last != first) ++changes;
+  return changes <= 2;
+}
+
+// A y-monotone polygon crosses every row fy in [ymin, ymax) exactly twice
+// under the half-open rule (y0 <= fy) != (y1 <= fy): once on the chain where
+// y rises, once where it falls (each chain's predicate switches once; flat
+// edges never qualify). So fill()'s per-row crossing lists always hold two
+// entries, and min / max of the two are its sorted pair: the spans, the
+// crossing expression and the order of the writes are fill()'s, without the
+// per-row counters and lists (measured: the refinement's finger patches are
+// all this case).
+void LabelRaster::fill_y_monotone(const float* px, const float* py, int n, int row0, int row1,
+                                  uint8_t label) noexcept {
+  const float hmax = static_cast<float>(height_);
+  float* rising = row_rising_.data();
+  float* falling = row_falling_.data();
+  for (int i = 0, j = n - 1; i < n; j = i++) {
+    const float y0 = py[j], y1 = py[i];
+    if (y0 == y1) continue;
+    const float lo = std::min(y0, y1), hi = std::max(y0, y1);
+    const int a = std::max(row0, static_cast<int>(std::clamp(std::ceil(lo), 0.f, hmax)));
+    const int b = std::min(row1, static_cast<int>(std::clamp(std::ceil(hi), 0.f, hmax)) - 1);
+    const float slope = (px[i] - px[j]) / (y1 - y0);
+    float* out = y1 > y0 ? rising : falling;
+    for (int y = a; y <= b; ++y) {
+      const float fy = static_cast<float>(y);
+      out[y] = px[j] + (fy - y0) * slope;
+    }
+  }
+  const float wmax = static_cast<float>(width_);
+  PixelBox box;  // what this polygon paints
+  for (int y = row0; y <= row1; ++y) {
+    const float r = rising[y], f = falling[y];
+    const float lo = r > f ? f : r, hi = r > f ? r : f;
+    const int xa = ceil_in_range(lo, wmax);
+    const int xb = ceil_in_range(hi, wmax) - 1;
+    paint_span(labels_.data() + static_cast<std::size_t>(y) * width_, y, xa, xb, label, box);
+  }
+  merge_touched(box);
 }
 
 void LabelRaster::fill_reference(const float* px, const float* py, int n, uint8_t label) noexcept {

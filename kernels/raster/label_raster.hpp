@@ -64,8 +64,15 @@ class LabelRaster {
   std::vector<float> crossings_;      // fill_reference: one row's crossings
   std::vector<float> row_crossings_;  // fill: kMaxRowCrossings per raster row
   std::vector<uint8_t> row_counts_;   // fill: crossings found per raster row
+  std::vector<float> row_rising_, row_falling_;  // fill_y_monotone: each row's two crossings
   std::vector<int> row_x0_, row_x1_;  // labelled extent per row (empty: x0 = width, x1 = -1)
   PixelBox touched_;
+  static bool is_y_monotone(const float* py, int n) noexcept;
+  void fill_y_monotone(const float* px, const float* py, int n, int row0, int row1, uint8_t label) noexcept;
+  // Labels row[xa..xb] (nothing when xa > xb) and grows `box` (rows in
+  // increasing order) and the row's extent; merge_touched adds `box` to touched_.
+  void paint_span(uint8_t* row, int y, int xa, int xb, uint8_t label, PixelBox& box) noexcept;
+  void merge_touched(const PixelBox& box) noexcept;
   void extend_row(int y, int xa, int xb) noexcept {
     const std::size_t i = static_cast<std::size_t>(y);
     if (xa < row_x0_[i]) row_x0_[i] = xa;

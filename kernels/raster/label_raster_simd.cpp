@@ -3,7 +3,9 @@
 //   count:        labelled += #{x : label[x] != 0},  overlap += #{x : label[x] != 0 and mask[x] != 0}
 //   count_not_in: the same with "label[x] != 0" replaced by
 //                 "label[x] != 0 and other[x] == 0"
-// whole vectors via CountTrue, the remainder of the row in scalar code.
+// whole vectors via CountTrue; the remainder of the row as one more 16-lane
+// vector whose lanes past the row are masked off (FirstN), reading on into
+// the next row (inside the buffer; the buffer's last bytes in scalar code).
 // Pixels are counted in each row's labelled extent only (nothing is labelled
 // outside it; LabelRaster::row_x0/row_x1).
 // Integer counts: exactly count_reference().
@@ -42,8 +44,8 @@ HWY_INLINE size_t CountRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* 
 // x1[y] < x0[y]); `other` is read only with kNotIn.
 template <bool kNotIn>
 void CountRows(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
-               const uint8_t* HWY_RESTRICT mask, int stride, int y0, int y1, const int* HWY_RESTRICT x0,
-               const int* HWY_RESTRICT x1, int* counted, int* overlap) {
+               const uint8_t* HWY_RESTRICT mask, int stride, size_t size, int y0, int y1,
+               const int* HWY_RESTRICT x0, const int* HWY_RESTRICT x1, int* counted, int* overlap) {
   // Hand rows are 20-150 raster pixels: vectors of at most 32 lanes (a 64-lane
   // AVX-512 vector would leave most rows to the scalar tail), then 16, then scalar.
   const hn::CappedTag<uint8_t, 32> d32;
@@ -58,6 +60,15 @@ void CountRows(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT o
     const uint8_t* HWY_RESTRICT m = mask + off;
     size_t x = CountRow<kNotIn>(d32, row, oth, m, len, l, o);
     x += CountRow<kNotIn>(d16, row + x, kNotIn ? oth + x : nullptr, m + x, len - x, l, o);
+    if (x < len && off + x + hn::Lanes(d16) <= size) {
+      // Fewer than 16 pixels left (most rows of a finger patch): one masked vector.
+      const auto zero = hn::Zero(d16);
+      auto on = hn::And(hn::FirstN(d16, len - x), hn::Ne(hn::LoadU(d16, row + x), zero));
+      if constexpr (kNotIn) on = hn::AndNot(hn::Ne(hn::LoadU(d16, oth + x), zero), on);
+      l += hn::CountTrue(d16, on);
+      o += hn::CountTrue(d16, hn::And(on, hn::Ne(hn::LoadU(d16, m + x), zero)));
+      continue;
+    }
     for (; x < len; ++x) {
       const bool on = row[x] != 0 && (!kNotIn || oth[x] == 0);
       l += on;
@@ -68,15 +79,16 @@ void CountRows(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT o
   *overlap = static_cast<int>(o);
 }
 
-void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT mask, int stride, int y0,
-                   int y1, const int* HWY_RESTRICT x0, const int* HWY_RESTRICT x1, int* labelled, int* overlap) {
-  CountRows<false>(labels, nullptr, mask, stride, y0, y1, x0, x1, labelled, overlap);
+void CountLabelled(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT mask, int stride, size_t size,
+                   int y0, int y1, const int* HWY_RESTRICT x0, const int* HWY_RESTRICT x1, int* labelled,
+                   int* overlap) {
+  CountRows<false>(labels, nullptr, mask, stride, size, y0, y1, x0, x1, labelled, overlap);
 }
 
 void CountNotIn(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT other,
-                const uint8_t* HWY_RESTRICT mask, int stride, int y0, int y1, const int* HWY_RESTRICT x0,
-                const int* HWY_RESTRICT x1, int* added, int* overlap) {
-  CountRows<true>(labels, other, mask, stride, y0, y1, x0, x1, added, overlap);
+                const uint8_t* HWY_RESTRICT mask, int stride, size_t size, int y0, int y1,
+                const int* HWY_RESTRICT x0, const int* HWY_RESTRICT x1, int* added, int* overlap) {
+  CountRows<true>(labels, other, mask, stride, size, y0, y1, x0, x1, added, overlap);
 }
 
 }  // namespace HWY_NAMESPACE
@@ -92,7 +104,7 @@ void LabelRaster::count(const uint8_t* mask, int& labelled, int& overlap) const 
   labelled = 0;
   overlap = 0;
   if (touched_.empty()) return;
-  HWY_DYNAMIC_DISPATCH(CountLabelled)(labels_.data(), mask, width_, touched_.y0, touched_.y1, row_x0_.data(),
+  HWY_DYNAMIC_DISPATCH(CountLabelled)(labels_.data(), mask, width_, labels_.size(), touched_.y0, touched_.y1, row_x0_.data(),
                                       row_x1_.data(), &labelled, &overlap);
 }
 
@@ -100,7 +112,7 @@ void LabelRaster::count_not_in(const LabelRaster& other, const uint8_t* mask, in
   added = 0;
   overlap = 0;
   if (touched_.empty() || other.width_ != width_ || other.height_ != height_) return;
-  HWY_DYNAMIC_DISPATCH(CountNotIn)(labels_.data(), other.labels_.data(), mask, width_, touched_.y0, touched_.y1,
+  HWY_DYNAMIC_DISPATCH(CountNotIn)(labels_.data(), other.labels_.data(), mask, width_, labels_.size(), touched_.y0, touched_.y1,
                                    row_x0_.data(), row_x1_.data(), &added, &overlap);
 }
 }  // namespace handcap::kernels

@@ -35,35 +35,92 @@ void random_polygon(std::mt19937& rng, int n, std::vector<float>& x, std::vector
     }
 }
 
-TEST(LabelRaster, EdgeWalkingFillEqualsTheReferenceScanLineFill) {
-  std::mt19937 rng(7);
+// Paints `trials` random scenes of 1..max_polygons polygons from `make`
+// (which fills x, y and returns the vertex count) with fill() and with
+// fill_reference(), and checks that they agree pixel for pixel, touched box
+// and row extents included. Returns the number of scenes that painted anything.
+template <class MakePolygon>
+int expect_fill_equals_reference(std::mt19937& rng, int trials, int max_polygons, MakePolygon make) {
   LabelRaster fast, ref;
   fast.configure(160, 120);
   ref.configure(160, 120);
   std::vector<float> x, y;
   int nonempty = 0;
-  for (int trial = 0; trial < 400; ++trial) {
+  for (int trial = 0; trial < trials; ++trial) {
     fast.clear();
     ref.clear();
-    const int polygons = 1 + static_cast<int>(rng() % 16);
+    const int polygons = 1 + static_cast<int>(rng() % static_cast<unsigned>(max_polygons));
     for (int p = 0; p < polygons; ++p) {
-      const int n = 3 + static_cast<int>(rng() % 14);  // 3..16: the edge-walking path
-      random_polygon(rng, n, x, y);
+      const int n = make(rng, x, y);
       const auto label = static_cast<uint8_t>(1 + p);
       fast.fill(x.data(), y.data(), n, label);
       ref.fill_reference(x.data(), y.data(), n, label);
     }
-    ASSERT_EQ(0, std::memcmp(fast.labels(), ref.labels(), 160 * 120)) << "trial " << trial;
-    EXPECT_EQ(fast.touched().empty(), ref.touched().empty());
-    if (!ref.touched().empty()) {
-      ++nonempty;
-      EXPECT_EQ(fast.touched().x0, ref.touched().x0);
-      EXPECT_EQ(fast.touched().y0, ref.touched().y0);
-      EXPECT_EQ(fast.touched().x1, ref.touched().x1);
-      EXPECT_EQ(fast.touched().y1, ref.touched().y1);
+    if (std::memcmp(fast.labels(), ref.labels(), 160 * 120) != 0) {
+      ADD_FAILURE() << "labels differ in trial " << trial;
+      return nonempty;
+    }
+    EXPECT_EQ(fast.touched().empty(), ref.touched().empty()) << "trial " << trial;
+    if (ref.touched().empty()) continue;
+    ++nonempty;
+    EXPECT_EQ(fast.touched().x0, ref.touched().x0) << "trial " << trial;
+    EXPECT_EQ(fast.touched().y0, ref.touched().y0) << "trial " << trial;
+    EXPECT_EQ(fast.touched().x1, ref.touched().x1) << "trial " << trial;
+    EXPECT_EQ(fast.touched().y1, ref.touched().y1) << "trial " << trial;
+    for (int row = 0; row < 120; ++row) {
+      EXPECT_EQ(fast.row_x0(row), ref.row_x0(row)) << "trial " << trial << " row " << row;
+      EXPECT_EQ(fast.row_x1(row), ref.row_x1(row)) << "trial " << trial << " row " << row;
     }
   }
+  return nonempty;
+}
+
+TEST(LabelRaster, EdgeWalkingFillEqualsTheReferenceScanLineFill) {
+  std::mt19937 rng(7);
+  const int nonempty = expect_fill_equals_reference(rng, 400, 16, [](std::mt19937& r, std::vector<float>& x,
+                                                                     std::vector<float>& y) {
+    const int n = 3 + static_cast<int>(r() % 14);  // 3..16: the edge-walking path
+    random_polygon(r, n, x, y);
+    return n;
+  });
   EXPECT_GT(nonempty, 300);
+}
+
+// A convex quad like a projected finger patch: long, thin, at any angle,
+// sometimes degenerate (a zero-width patch seen edge-on, or a point).
+void random_patch(std::mt19937& rng, std::vector<float>& x, std::vector<float>& y) {
+  std::uniform_real_distribution<float> c(-10.f, 170.f), len(0.f, 60.f), wid(0.f, 9.f), ang(0.f, 6.2831853f);
+  const float cx = c(rng), cy = c(rng) * 0.75f, a = ang(rng), l = len(rng), w = rng() % 8 == 0 ? 0.f : wid(rng);
+  const float ux = std::cos(a), uy = std::sin(a);
+  const float dx[4] = {0.f, l, l, 0.f}, dy[4] = {0.f, 0.f, w, w * 0.8f};
+  x.resize(4);
+  y.resize(4);
+  for (int k = 0; k < 4; ++k) {
+    x[k] = cx + ux * dx[k] - uy * dy[k];
+    y[k] = cy + uy * dx[k] + ux * dy[k];
+  }
+  if (rng() % 4 == 0)
+    for (int k = 0; k < 4; ++k) {
+      x[k] = std::round(2.f * x[k]) / 2.f;
+      y[k] = std::round(2.f * y[k]) / 2.f;
+    }
+  if (rng() % 2) {  // the other winding
+    std::swap(x[1], x[3]);
+    std::swap(y[1], y[3]);
+  }
+}
+
+TEST(LabelRaster, ConvexPatchesTakeTheMonotonePathAndEqualTheReference) {
+  // Convex polygons (every projected patch) have two crossings per row and
+  // take fill()'s y-monotone path; painted over each other they must still
+  // match the reference.
+  std::mt19937 rng(11);
+  const int nonempty = expect_fill_equals_reference(rng, 600, 15, [](std::mt19937& r, std::vector<float>& x,
+                                                                     std::vector<float>& y) {
+    random_patch(r, x, y);
+    return 4;
+  });
+  EXPECT_GT(nonempty, 500);
 }
 
 TEST(LabelRaster, LargePolygonsFallBackToTheReference) {
