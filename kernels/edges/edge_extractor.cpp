@@ -91,13 +91,9 @@ void EdgeExtractor::configure(int width, int height, const EdgeParams& params) {
 
 void EdgeExtractor::prepare(EdgeMaps& maps) const {
   maps.max_distance = params_.max_distance;
-  maps.allocate(width_, height_);
-  if (!params_.distance_transform) {
-    // Without the transform the distance maps are never read or written (2.4 MB
-    // per 640x480 frame slot saved).
-    std::vector<float>().swap(maps.distance);
-    std::vector<int32_t>().swap(maps.nearest);
-  }
+  // Without the transform the distance maps are never read or written (2.4 MB
+  // per 640x480 frame slot saved, and the time to zero and fault them in).
+  maps.allocate(width_, height_, params_.distance_transform);
 }
 
 EdgeExtractor::Background EdgeExtractor::estimate_background(const GreyView& image) noexcept {

@@ -38,7 +38,9 @@ struct EdgeMaps {
   int edge_low = 0, edge_high = 0;   // hysteresis thresholds on `magnitude` used this frame
   float max_distance = 32.f;
 
-  void allocate(int w, int h) {
+  // Without the distance transform `distance` and `nearest` stay empty
+  // (8 of the 17 bytes per pixel, zeroed and faulted in for every frame slot).
+  void allocate(int w, int h, bool with_distance = true) {
     width = w;
     height = h;
     const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
@@ -48,8 +50,13 @@ struct EdgeMaps {
     magnitude.assign(n, 0);
     edge.assign(n, 0);
     silhouette.assign(n, 0);
-    distance.assign(n, max_distance);
-    nearest.assign(n, -1);
+    if (with_distance) {
+      distance.assign(n, max_distance);
+      nearest.assign(n, -1);
+    } else {
+      std::vector<float>().swap(distance);
+      std::vector<int32_t>().swap(nearest);
+    }
     roi = PixelBox{};
     silhouette_box = PixelBox{};
     distance_box = PixelBox{};
