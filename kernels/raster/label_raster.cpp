@@ -6,6 +6,21 @@
 
 namespace handcap::kernels {
 
+namespace {
+
+// (int) clamp(ceil(x), 0, hi) for hi a whole number below 2^24, without
+// ceil (a dozen instructions on the baseline x86-64, which has no roundss):
+// clamping first does not change the result (ceil is monotone and keeps
+// whole numbers), and on [0, hi] truncation is floor, exact in float. A NaN
+// (only from vertices beyond 1e38) gives 0 instead of an undefined cast.
+inline int ceil_in_range(float x, float hi) noexcept {
+  const float v = x > 0.f ? (x < hi ? x : hi) : 0.f;
+  const int t = static_cast<int>(v);
+  return t + (static_cast<float>(t) < v ? 1 : 0);
+}
+
+}  // namespace
+
 void LabelRaster::configure(int width, int height) {
   width_ = std::max(0, width);
   height_ = std::max(0, height);
@@ -54,8 +69,8 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
   }
   // Clamp in float before converting: vertices far off the raster are legal.
   const float hmax = static_cast<float>(height_);
-  const int row0 = static_cast<int>(std::clamp(std::ceil(ymin), 0.f, hmax));
-  const int row1 = static_cast<int>(std::clamp(std::ceil(ymax), 0.f, hmax)) - 1;
+  const int row0 = ceil_in_range(ymin, hmax);
+  const int row1 = ceil_in_range(ymax, hmax) - 1;
   if (row0 > row1) return;
   if (is_y_monotone(py, n)) {
     fill_y_monotone(px, py, n, row0, row1, label);
@@ -68,14 +83,15 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
     const float y0 = py[j], y1 = py[i];
     if (y0 == y1) continue;
     const float lo = std::min(y0, y1), hi = std::max(y0, y1);
-    const int a = std::max(row0, static_cast<int>(std::clamp(std::ceil(lo), 0.f, hmax)));
-    const int b = std::min(row1, static_cast<int>(std::clamp(std::ceil(hi), 0.f, hmax)) - 1);
+    const int a = std::max(row0, ceil_in_range(lo, hmax));
+    const int b = std::min(row1, ceil_in_range(hi, hmax) - 1);
     const float slope = (px[i] - px[j]) / (y1 - y0);
     for (int y = a; y <= b; ++y) {
       const float fy = static_cast<float>(y);
       xs[static_cast<std::size_t>(y) * kMaxRowCrossings + counts[y]++] = px[j] + (fy - y0) * slope;
     }
   }
+  const float wmax = static_cast<float>(width_);
   PixelBox box;  // what this polygon paints
   for (int y = row0; y <= row1; ++y) {
     const int m = counts[y];
@@ -87,8 +103,8 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
     }
     uint8_t* row = labels_.data() + static_cast<std::size_t>(y) * width_;
     for (int k = 0; k + 1 < m; k += 2) {
-      const int xa = static_cast<int>(std::clamp(std::ceil(rx[k]), 0.f, static_cast<float>(width_)));
-      const int xb = static_cast<int>(std::clamp(std::ceil(rx[k + 1]), 0.f, static_cast<float>(width_))) - 1;
+      const int xa = ceil_in_range(rx[k], wmax);
+      const int xb = ceil_in_range(rx[k + 1], wmax) - 1;
       paint_span(row, y, xa, xb, label, box);
     }
   }
@@ -125,20 +141,6 @@ void LabelRaster::merge_touched(const PixelBox& box) noexcept {
   }
 }
 
-namespace {
-
-// (int) clamp(ceil(x), 0, hi) for hi a whole number below 2^24, without
-// ceil (a dozen instructions on the baseline x86-64, which has no roundss):
-// clamping first does not change the result (ceil is monotone and keeps
-// whole numbers), and on [0, hi] truncation is floor, exact in float. A NaN
-// (only from vertices beyond 1e38) gives 0 instead of an undefined cast.
-inline int ceil_in_range(float x, float hi) noexcept {
-  const float v = x > 0.f ? (x < hi ? x : hi) : 0.f;
-  const int t = static_cast<int>(v);
-  return t + (static_cast<float>(t) < v ? 1 : 0);
-}
-
-}  // namespace
 
 // True when the cyclic sequence py[0..n) rises and falls at most once
 // (equal neighbours ignored): every convex polygon, e.g. a projected patch.
@@ -173,8 +175,8 @@ void LabelRaster::fill_y_monotone(const float* px, const float* py, int n, int r
     const float y0 = py[j], y1 = py[i];
     if (y0 == y1) continue;
     const float lo = std::min(y0, y1), hi = std::max(y0, y1);
-    const int a = std::max(row0, static_cast<int>(std::clamp(std::ceil(lo), 0.f, hmax)));
-    const int b = std::min(row1, static_cast<int>(std::clamp(std::ceil(hi), 0.f, hmax)) - 1);
+    const int a = std::max(row0, ceil_in_range(lo, hmax));
+    const int b = std::min(row1, ceil_in_range(hi, hmax) - 1);
     const float slope = (px[i] - px[j]) / (y1 - y0);
     float* out = y1 > y0 ? rising : falling;
     for (int y = a; y <= b; ++y) {

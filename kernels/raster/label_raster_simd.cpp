@@ -22,21 +22,27 @@ namespace handcap::kernels {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// Counts one row segment of `len` pixels with vectors of tag D; returns the
-// number of pixels consumed (a multiple of the lane count). A pixel counts
-// when row[x] != 0 and, with kNotIn, other[x] == 0.
+// Counts the pixels of one vector of tag D at row, other, m, among the lanes
+// in `keep`: a pixel counts when row[x] != 0 and, with kNotIn, other[x] == 0.
+template <bool kNotIn, class D, class Mask>
+HWY_INLINE void CountVector(D d, Mask keep, const uint8_t* HWY_RESTRICT row, const uint8_t* HWY_RESTRICT other,
+                            const uint8_t* HWY_RESTRICT m, size_t& l, size_t& o) {
+  const auto zero = hn::Zero(d);
+  auto on = hn::And(keep, hn::Ne(hn::LoadU(d, row), zero));
+  if constexpr (kNotIn) on = hn::AndNot(hn::Ne(hn::LoadU(d, other), zero), on);
+  l += hn::CountTrue(d, on);
+  o += hn::CountTrue(d, hn::And(on, hn::Ne(hn::LoadU(d, m), zero)));
+}
+
+// Counts one row segment of `len` pixels with whole vectors of tag D;
+// returns the number of pixels consumed (a multiple of the lane count).
 template <bool kNotIn, class D>
 HWY_INLINE size_t CountRow(D d, const uint8_t* HWY_RESTRICT row, const uint8_t* HWY_RESTRICT other,
                            const uint8_t* HWY_RESTRICT m, size_t len, size_t& l, size_t& o) {
   const size_t lanes = hn::Lanes(d);
-  const auto zero = hn::Zero(d);
+  const auto all = hn::FirstN(d, lanes);
   size_t x = 0;
-  for (; x + lanes <= len; x += lanes) {
-    auto on = hn::Ne(hn::LoadU(d, row + x), zero);
-    if constexpr (kNotIn) on = hn::AndNot(hn::Ne(hn::LoadU(d, other + x), zero), on);
-    l += hn::CountTrue(d, on);
-    o += hn::CountTrue(d, hn::And(on, hn::Ne(hn::LoadU(d, m + x), zero)));
-  }
+  for (; x + lanes <= len; x += lanes) CountVector<kNotIn>(d, all, row + x, kNotIn ? other + x : nullptr, m + x, l, o);
   return x;
 }
 
@@ -62,11 +68,7 @@ void CountRows(const uint8_t* HWY_RESTRICT labels, const uint8_t* HWY_RESTRICT o
     x += CountRow<kNotIn>(d16, row + x, kNotIn ? oth + x : nullptr, m + x, len - x, l, o);
     if (x < len && off + x + hn::Lanes(d16) <= size) {
       // Fewer than 16 pixels left (most rows of a finger patch): one masked vector.
-      const auto zero = hn::Zero(d16);
-      auto on = hn::And(hn::FirstN(d16, len - x), hn::Ne(hn::LoadU(d16, row + x), zero));
-      if constexpr (kNotIn) on = hn::AndNot(hn::Ne(hn::LoadU(d16, oth + x), zero), on);
-      l += hn::CountTrue(d16, on);
-      o += hn::CountTrue(d16, hn::And(on, hn::Ne(hn::LoadU(d16, m + x), zero)));
+      CountVector<kNotIn>(d16, hn::FirstN(d16, len - x), row + x, kNotIn ? oth + x : nullptr, m + x, l, o);
       continue;
     }
     for (; x < len; ++x) {
