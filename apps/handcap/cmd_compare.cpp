@@ -37,8 +37,12 @@ namespace {
 class ScratchDir {
  public:
   ScratchDir() {
-    std::string templ = (std::filesystem::temp_directory_path() / "handcap-compare-XXXXXX").string();
-    if (!::mkdtemp(templ.data())) throw OutputError(templ + ": cannot create a temporary folder: " + std::strerror(errno));
+    std::error_code ec;
+    const std::filesystem::path tmp = std::filesystem::temp_directory_path(ec);
+    if (ec) throw OutputError("no temporary folder for the pose files (TMPDIR: " + ec.message() + "); give --out-dir");
+    std::string templ = (tmp / "handcap-compare-XXXXXX").string();
+    if (!::mkdtemp(templ.data()))
+      throw OutputError(templ + ": cannot create a temporary folder: " + std::strerror(errno) + "; give --out-dir");
     path_ = templ;
   }
   ~ScratchDir() {

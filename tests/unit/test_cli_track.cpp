@@ -2,6 +2,7 @@
 // an MP4 replay, missing cameras, a full disk, SIGINT/SIGTERM mid-run.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <csignal>
 #include <cstring>
@@ -360,6 +361,25 @@ TEST(CliCompare, TwoRunsAtOnceKeepTheirFilesApartAndLeaveNoneBehind) {
     for (const auto& m : j) EXPECT_EQ(m.at("accuracy").at("frames").get<int>(), 6) << m.at("method");
   }
   EXPECT_TRUE(std::filesystem::is_empty(tmp));
+}
+
+TEST(CliCompare, NoTemporaryFolderIsAnOutputErrorPointingToOutDir) {
+  // Without --out-dir the pose files need a temporary folder; a TMPDIR that
+  // does not exist is one line naming it (exit 5), not an internal error.
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 2);
+  const char* old_tmpdir = std::getenv("TMPDIR");
+  const std::string saved = old_tmpdir ? old_tmpdir : "";
+  ::setenv("TMPDIR", d.file("no-such-folder").c_str(), 1);
+  test::RunningHandcap run({"compare", seq, "--particles", "12"}, d.file("out"), d.file("err"));
+  if (old_tmpdir) ::setenv("TMPDIR", saved.c_str(), 1); else ::unsetenv("TMPDIR");
+  ASSERT_TRUE(run.started());
+  const int code = run.wait(120);
+  const std::string err = test::read_file(d.file("err"));
+  EXPECT_EQ(code, exit_code::kOutput) << err;
+  EXPECT_NE(err.find("TMPDIR"), std::string::npos) << err;
+  EXPECT_NE(err.find("--out-dir"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
 }  // namespace
