@@ -16,6 +16,8 @@ namespace {
 
 constexpr double kLog2Pi = 1.8378770664093454836;
 constexpr uint64_t kResampleStream = 0xffffffffull;
+// Fewer samples than this are drawn without the arena (propose()).
+constexpr int kParallelProposalMin = 256;
 
 double log_sum_exp(double a, double b) {
   const double m = std::max(a, b);
@@ -272,7 +274,11 @@ void ArticulationFilter::propose(uint64_t frame, int iteration) noexcept {
     }
   };
 
-  if (arena_) {
+  // A sample costs well under a microsecond here (its likelihood is weighed
+  // in weigh()), so a small set is drawn on this thread: handing it to the
+  // arena costs more than it saves. Each sample has its own random stream,
+  // so the draws are the same either way.
+  if (arena_ && n_ >= kParallelProposalMin) {
     arena_->execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, n_, 16), [&](const tbb::blocked_range<int>& r) {
         for (int i = r.begin(); i < r.end(); ++i) body(i);

@@ -150,7 +150,21 @@ void HandLikelihood::prepare_frame(const kernels::EdgeMaps& maps) noexcept {
   const int half = (S * S + 1) / 2;
   for (int ly = low_box_.y0; ly <= low_box_.y1; ++ly) {
     uint8_t* out = low_silhouette_.data() + static_cast<size_t>(ly) * low_w_;
-    for (int lx = low_box_.x0; lx <= low_box_.x1; ++lx) {
+    int lx = low_box_.x0;
+    if (S == 2 && 2 * ly + 1 < height_) {
+      // The default scale, both rows inside: at least 2 of the 2x2 pixels on,
+      // the same count as the general loop below without its bounds tests.
+      const uint8_t* a = maps.silhouette.data() + maps.index(0, 2 * ly);
+      const uint8_t* b = a + maps.width;
+      const int x_end = std::min(low_box_.x1, (width_ - 2) / 2);  // 2 lx + 1 < width
+      for (; lx <= x_end; ++lx) {
+        const int x = 2 * lx;
+        const int on = (a[x] != 0) + (a[x + 1] != 0) + (b[x] != 0) + (b[x + 1] != 0);
+        out[lx] = on >= 2;
+        image_area_ += on >= 2;
+      }
+    }
+    for (; lx <= low_box_.x1; ++lx) {
       int on = 0;
       for (int dy = 0; dy < S; ++dy) {
         const int y = ly * S + dy;

@@ -40,7 +40,13 @@ struct JointRefineParams {
   // How many of the best-scoring starts each get the pattern search (1: the
   // best start only).
   int refined_starts = 3;
-  std::array<double, 4> steps_deg = {8.0, 4.0, 2.0, 1.0};  // pattern sizes, coarse to fine
+  // Pattern sizes, coarse to fine. The starts (and the filter) place the
+  // finger; the search polishes it: with one sweep per size a joint moves at
+  // most 3 + 1.5 + 0.75 deg from its start. Coarser sizes let it slide into
+  // another posture's basin (docs/tuning.md, "Finer refinement steps":
+  // 8-4-2-1 deg gave 3.46 deg mean joint error over seeds 1-20, 3-1.5-0.75
+  // gives 3.11 with a quarter fewer evaluations).
+  std::array<double, 3> steps_deg = {3.0, 1.5, 0.75};
   int sweeps_per_step = 1;
   bool abduction = true;  // also refine abduction
   // Temporal prior: -(j - j_prev)^2 / (2 sigma^2) per joint, against the

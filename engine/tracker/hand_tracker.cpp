@@ -152,7 +152,9 @@ bool HandTracker::resampling_step() noexcept {
     if (pass_ == 0) filter_status_ = filter_.estimate_and_resample(frame_, 0);
     if (filter_status_ == FilterStatus::kOk) {
       // The first pass starts from the filter's estimate with every start
-      // posture; later passes polish the previous pass's result for the new pose.
+      // posture; later passes polish the previous pass's result for the new
+      // pose with the finest pattern size alone (docs/tuning.md, "Finer
+      // refinement steps").
       if (pass_ == 0) {
         joints_ = filter_.estimate().joints;
         const bool check_branch = params_.branch_by_refinement && other_branch_differs();
@@ -173,7 +175,7 @@ bool HandTracker::resampling_step() noexcept {
           record_best(terms);
         }
       } else {
-        refiner_.refine(pose_, joints_, &start_joints_, false, 2);
+        refiner_.refine(pose_, joints_, &start_joints_, false, 1);
         if (params_.keep_better_pass) {
           // The pose with the fingertips as extra points can be worse than the
           // palm's alone (a tip found on the wrong edge); the pass must earn its place.

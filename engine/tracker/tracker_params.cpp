@@ -48,6 +48,16 @@ const std::vector<Entry>& entries() {
       int_field("iterations", "divide-and-conquer passes per frame", 1, 8, [](TrackerParams& p) -> int& { return p.iterations; }),
       int_field("refined_starts", "refinement: the best N start postures are each searched from", 1, 16,
                 [](TrackerParams& p) -> int& { return p.refine.refined_starts; }),
+      {"refine_step", "refinement: first pattern size, deg (then halved each level)", 0.05, 45, {},
+       [](TrackerParams& p, double v) {
+         for (double& step : p.refine.steps_deg) {
+           step = v;
+           v *= 0.5;
+         }
+       },
+       [](const TrackerParams& p) { return p.refine.steps_deg[0]; }},
+      int_field("refine_sweeps", "refinement: sweeps over the joints per pattern size while one improves", 1, 16,
+                [](TrackerParams& p) -> int& { return p.refine.sweeps_per_step; }),
       int_field("points_per_lateral", "likelihood sample points per patch lateral", 1, 16,
                 [](TrackerParams& p) -> int& { return p.likelihood.points_per_lateral; }),
       int_field("points_per_tip", "likelihood sample points per fingertip edge", 0, 8,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 
 namespace handcap::kernels {
@@ -17,6 +18,35 @@ inline int ceil_in_range(float x, float hi) noexcept {
   const float v = x > 0.f ? (x < hi ? x : hi) : 0.f;
   const int t = static_cast<int>(v);
   return t + (static_cast<float>(t) < v ? 1 : 0);
+}
+
+// p[0..n) = v, exactly memset(p, v, n), without a library call for the
+// short spans of finger patches (a call per row was 4 % of the tracker's
+// time; GCC turns a plain byte loop back into that call). Up to 32 bytes:
+// two possibly overlapping stores of the largest word that fits, so no byte
+// outside p[0..n) is written.
+inline void set_span(uint8_t* p, std::size_t n, uint8_t v) noexcept {
+  const uint64_t w = 0x0101010101010101ull * v;
+  if (n > 32) {
+    std::memset(p, v, n);
+  } else if (n >= 16) {
+    const uint64_t q[2] = {w, w};
+    std::memcpy(p, q, 16);
+    std::memcpy(p + n - 16, q, 16);
+  } else if (n >= 8) {
+    std::memcpy(p, &w, 8);
+    std::memcpy(p + n - 8, &w, 8);
+  } else if (n >= 4) {
+    const uint32_t d = static_cast<uint32_t>(w);
+    std::memcpy(p, &d, 4);
+    std::memcpy(p + n - 4, &d, 4);
+  } else if (n >= 2) {
+    const uint16_t h = static_cast<uint16_t>(w);
+    std::memcpy(p, &h, 2);
+    std::memcpy(p + n - 2, &h, 2);
+  } else if (n == 1) {
+    p[0] = v;
+  }
 }
 
 }  // namespace
@@ -40,7 +70,7 @@ void LabelRaster::clear() noexcept {
   for (int y = touched_.y0; y <= touched_.y1; ++y) {
     const std::size_t i = static_cast<std::size_t>(y);
     if (row_x1_[i] >= row_x0_[i])
-      std::memset(labels_.data() + i * width_ + row_x0_[i], 0, static_cast<std::size_t>(row_x1_[i] - row_x0_[i] + 1));
+      set_span(labels_.data() + i * width_ + row_x0_[i], static_cast<std::size_t>(row_x1_[i] - row_x0_[i] + 1), 0);
     row_x0_[i] = width_;
     row_x1_[i] = -1;
   }
@@ -113,12 +143,7 @@ void LabelRaster::fill(const float* px, const float* py, int n, uint8_t label) n
 
 void LabelRaster::paint_span(uint8_t* row, int y, int xa, int xb, uint8_t label, PixelBox& box) noexcept {
   if (xa > xb) return;
-  // Finger patches give spans of a few pixels: a plain loop beats a memset
-  // call there.
-  if (xb - xa < 32)
-    for (int x = xa; x <= xb; ++x) row[x] = label;
-  else
-    std::memset(row + xa, label, static_cast<std::size_t>(xb - xa + 1));
+  set_span(row + xa, static_cast<std::size_t>(xb - xa + 1), label);
   extend_row(y, xa, xb);
   if (box.empty()) {
     box = {xa, y, xb, y};

@@ -344,7 +344,8 @@ TEST(HandTracker, ALaterPassIsKeptOnlyWhenItRaisesTheLikelihood) {
   // is the same computation, so with keep_better_pass the two-pass result
   // scores at least as high. Without it, the second pass (the pose with the
   // fingertips as extra points) lowers the likelihood on some frames
-  // (measured: on all 10 of these, from the true previous state).
+  // (measured: on 8 of these 10, from the true previous state, with the
+  // second pass run on every frame).
   const HandModel& model = default_hand_model();
   const std::vector<PoseRecord> truth = synth::make_motion(model, motion(200, 1, 1.0));
   test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
@@ -352,6 +353,7 @@ TEST(HandTracker, ALaterPassIsKeptOnlyWhenItRaisesTheLikelihood) {
     TrackerParams p;
     p.iterations = iterations;
     p.keep_better_pass = keep_better;
+    p.converged_tip_px = -1.0;  // the second pass on every frame
     HandTracker tracker;
     tracker.configure(model, space::default_space(), kW, kH, p, 2);
     tracker.reset(truth[frame - 1].pose, truth[frame - 1].joints);
