@@ -150,30 +150,16 @@ void HandLikelihood::prepare_frame(const kernels::EdgeMaps& maps) noexcept {
   const int half = (S * S + 1) / 2;
   for (int ly = low_box_.y0; ly <= low_box_.y1; ++ly) {
     uint8_t* out = low_silhouette_.data() + static_cast<size_t>(ly) * low_w_;
-    int lx = low_box_.x0;
-    if (S == 2 && 2 * ly + 1 < height_) {
-      // The default scale, both rows inside: at least 2 of the 2x2 pixels on,
-      // the same count as the general loop below without its bounds tests.
-      const uint8_t* a = maps.silhouette.data() + maps.index(0, 2 * ly);
-      const uint8_t* b = a + maps.width;
-      const int x_end = std::min(low_box_.x1, (width_ - 2) / 2);  // 2 lx + 1 < width
-      for (; lx <= x_end; ++lx) {
-        const int x = 2 * lx;
-        const int on = (a[x] != 0) + (a[x + 1] != 0) + (b[x] != 0) + (b[x + 1] != 0);
-        out[lx] = on >= 2;
-        image_area_ += on >= 2;
-      }
-    }
-    for (; lx <= low_box_.x1; ++lx) {
+    const uint8_t* in = maps.silhouette.data() + maps.index(0, ly * S);
+    // The frame may cut the last row and column of blocks: the bounds are
+    // taken once per block instead of tested per pixel.
+    const int rows = std::min(S, height_ - ly * S);
+    for (int lx = low_box_.x0; lx <= low_box_.x1; ++lx) {
+      const int x0 = lx * S, cols = std::min(S, width_ - x0);
       int on = 0;
-      for (int dy = 0; dy < S; ++dy) {
-        const int y = ly * S + dy;
-        if (y >= height_) break;
-        const uint8_t* in = maps.silhouette.data() + maps.index(0, y);
-        for (int dx = 0; dx < S; ++dx) {
-          const int x = lx * S + dx;
-          if (x < width_) on += in[x] != 0;
-        }
+      for (int dy = 0; dy < rows; ++dy) {
+        const uint8_t* row = in + static_cast<size_t>(dy) * maps.width + x0;
+        for (int dx = 0; dx < cols; ++dx) on += row[dx] != 0;
       }
       out[lx] = on >= half;
       image_area_ += on >= half;
