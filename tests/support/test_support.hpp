@@ -1,6 +1,7 @@
 // Helpers shared by the unit tests: temporary folders, the built program.
 #pragma once
 
+#include <cstdlib>
 #include <functional>
 #include <string>
 #include <vector>
@@ -47,6 +48,30 @@ class RunningHandcap {
  private:
   int pid_ = -1;
   int status_ = -1;
+};
+
+// Sets an environment variable for the scope (a program started meanwhile
+// inherits it); the destructor restores the old value or unsets it.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old, had_ = true;
+    ::setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (had_) {
+      ::setenv(name_, old_.c_str(), 1);
+    } else {
+      ::unsetenv(name_);
+    }
+  }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::string old_;
+  bool had_ = false;
 };
 
 // Polls until `pred` holds or `seconds` passed; returns pred's last value.

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -344,15 +345,14 @@ TEST(CliCompare, TwoRunsAtOnceKeepTheirFilesApartAndLeaveNoneBehind) {
   const std::string seq = make_sequence(d, 6);
   const std::string tmp = d.file("tmp");
   std::filesystem::create_directories(tmp);
-  const char* old_tmpdir = std::getenv("TMPDIR");
-  const std::string saved = old_tmpdir ? old_tmpdir : "";
-  ::setenv("TMPDIR", tmp.c_str(), 1);
   std::vector<std::unique_ptr<test::RunningHandcap>> runs;
-  for (int k = 0; k < 2; ++k)
-    runs.push_back(std::make_unique<test::RunningHandcap>(
-        std::vector<std::string>{"compare", seq, "--json", "--particles", "12", "--threads", "1"},
-        d.file("out" + std::to_string(k)), d.file("err" + std::to_string(k))));
-  if (old_tmpdir) ::setenv("TMPDIR", saved.c_str(), 1); else ::unsetenv("TMPDIR");
+  {
+    const test::ScopedEnv env("TMPDIR", tmp);
+    for (int k = 0; k < 2; ++k)
+      runs.push_back(std::make_unique<test::RunningHandcap>(
+          std::vector<std::string>{"compare", seq, "--json", "--particles", "12", "--threads", "1"},
+          d.file("out" + std::to_string(k)), d.file("err" + std::to_string(k))));
+  }
   for (int k = 0; k < 2; ++k) {
     ASSERT_TRUE(runs[k]->started());
     EXPECT_EQ(runs[k]->wait(300), 0) << test::read_file(d.file("err" + std::to_string(k)));
@@ -368,13 +368,13 @@ TEST(CliCompare, NoTemporaryFolderIsAnOutputErrorPointingToOutDir) {
   // does not exist is one line naming it (exit 5), not an internal error.
   test::TempDir d;
   const std::string seq = make_sequence(d, 2);
-  const char* old_tmpdir = std::getenv("TMPDIR");
-  const std::string saved = old_tmpdir ? old_tmpdir : "";
-  ::setenv("TMPDIR", d.file("no-such-folder").c_str(), 1);
-  test::RunningHandcap run({"compare", seq, "--particles", "12"}, d.file("out"), d.file("err"));
-  if (old_tmpdir) ::setenv("TMPDIR", saved.c_str(), 1); else ::unsetenv("TMPDIR");
-  ASSERT_TRUE(run.started());
-  const int code = run.wait(120);
+  std::optional<test::RunningHandcap> run;
+  {
+    const test::ScopedEnv env("TMPDIR", d.file("no-such-folder"));
+    run.emplace(std::vector<std::string>{"compare", seq, "--particles", "12"}, d.file("out"), d.file("err"));
+  }
+  ASSERT_TRUE(run->started());
+  const int code = run->wait(120);
   const std::string err = test::read_file(d.file("err"));
   EXPECT_EQ(code, exit_code::kOutput) << err;
   EXPECT_NE(err.find("TMPDIR"), std::string::npos) << err;

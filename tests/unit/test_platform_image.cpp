@@ -498,27 +498,6 @@ TEST(PlatformImage, FileHelpersThrowOneLineNamingTheFile) {
 
 namespace {
 
-// Sets an environment variable for the scope (the subprocess inherits it).
-class ScopedEnv {
- public:
-  ScopedEnv(const char* name, const std::string& value) : name_(name) {
-    if (const char* old = std::getenv(name)) old_ = old, had_ = true;
-    ::setenv(name, value.c_str(), 1);
-  }
-  ~ScopedEnv() {
-    if (had_) {
-      ::setenv(name_, old_.c_str(), 1);
-    } else {
-      ::unsetenv(name_);
-    }
-  }
-
- private:
-  const char* name_;
-  std::string old_;
-  bool had_ = false;
-};
-
 std::string device_error(const std::function<void()>& f) {
   try {
     f();
@@ -549,7 +528,7 @@ TEST(PlatformVideoPlugin, ProgramReportsAMissingPluginAndFindsItsOwn) {
   test::write_file(tmp.file("clip.mp4"), "not a video, but a file the plug-in has to be loaded for\n");
   std::string err;
   {
-    ScopedEnv env("HANDCAP_VIDEO_PLUGIN", tmp.file("gone/libhandcap_video.so"));
+    test::ScopedEnv env("HANDCAP_VIDEO_PLUGIN", tmp.file("gone/libhandcap_video.so"));
     EXPECT_EQ(test::run_handcap("track --source 'file:" + tmp.file("clip.mp4") + "'", nullptr, &err), 4) << err;
   }
   EXPECT_NE(err.find("video support (" + tmp.file("gone/libhandcap_video.so") + ") cannot be loaded"), std::string::npos)
@@ -558,7 +537,7 @@ TEST(PlatformVideoPlugin, ProgramReportsAMissingPluginAndFindsItsOwn) {
   // Without the variable the program loads the plug-in beside it: the file
   // is then refused by the demuxers, an input error.
   {
-    ScopedEnv env("HANDCAP_VIDEO_PLUGIN", "");
+    test::ScopedEnv env("HANDCAP_VIDEO_PLUGIN", "");
     EXPECT_EQ(test::run_handcap("track --source 'file:" + tmp.file("clip.mp4") + "'", nullptr, &err), 3) << err;
   }
   EXPECT_NE(err.find("cannot open (no FFMPEG/GStreamer demuxer accepted it)"), std::string::npos) << err;
