@@ -2,7 +2,7 @@
 # Top level: kernels (pure image/likelihood kernels), engine (model, pose, filter,
 # tracker, pipeline), platform (sources, clocks, threads), apps (thin mains), tests.
 cmake_minimum_required(VERSION 3.25)
-project(handcap VERSION 0.1.0 DESCRIPTION "Hand motion capture engine" LANGUAGES C CXX)
+project(handcap VERSION 0.1.0 DESCRIPTION "Hand motion capture engine" LANGUAGES C CXX ASM)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

@@ -113,12 +113,13 @@ fi
 if ! apt-cache show --no-all-versions cmake >/dev/null 2>&1; then apt-get update -qq; fi
 
 # --- package list -----------------------------------------------------------
-# Build tools of .ci/packages.txt run on the build machine (amd64); every
+# Build tools of .ci/packages.txt run on the build machine (amd64; flatc and
+# the header-only FlatBuffers runtime it generates code for too); every
 # other package is a library the target links: take its arm64 build, except
 # Architecture: all packages (header-only: Eigen, nlohmann-json, CLI11), which
 # serve both architectures as they are.
-host_tools_regex='^(build-essential|cmake|ninja-build|pkg-config|pkgconf|ccache|clang(-[0-9]+)?|lld(-[0-9]+)?|llvm(-[0-9]+)?)$'
-packages=(crossbuild-essential-arm64 cmake ninja-build pkg-config qemu-user libc6:arm64)
+host_tools_regex='^(build-essential|cmake|ninja-build|pkg-config|pkgconf|ccache|clang(-[0-9]+)?|lld(-[0-9]+)?|llvm(-[0-9]+)?|flatbuffers-compiler|libflatbuffers-dev)$'
+packages=(crossbuild-essential-arm64 cmake ninja-build pkg-config qemu-user libc6:arm64 flatbuffers-compiler libflatbuffers-dev)
 libraries=()
 for pkg in $(sed 's/#.*//' .ci/packages.txt); do
   [[ $pkg =~ $host_tools_regex ]] || libraries+=("$pkg")

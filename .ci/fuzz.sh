@@ -8,7 +8,7 @@
 # input that triggered it are left in build/fuzz/fuzz-work/<target>/ (replay:
 # build/fuzz/tests/fuzz/fuzz_<target> <input>).
 #
-#   bash .ci/fuzz.sh                          # 4 targets x 30 s, ~6-8 min with the build
+#   bash .ci/fuzz.sh                          # 5 targets x 30 s, ~6-8 min with the build
 #   FUZZ_SECONDS=600 bash .ci/fuzz.sh          # longer local run
 #   FUZZ_TARGETS="pose_csv" bash .ci/fuzz.sh   # one target
 set -euo pipefail
@@ -16,7 +16,7 @@ cd "$(dirname "$0")/.."
 export DEBIAN_FRONTEND=noninteractive
 
 seconds=${FUZZ_SECONDS:-30}
-targets=${FUZZ_TARGETS:-"hand_json sequence_json pose_csv grey_decoder"}
+targets=${FUZZ_TARGETS:-"hand_json sequence_json pose_csv keypoint_csv grey_decoder"}
 malloc_mb=${FUZZ_MALLOC_MB:-256}
 
 # The build's own packages (as .ci/run installs them) and clang 14 with its

@@ -3,13 +3,21 @@
 file(GLOB_RECURSE HANDCAP_PLATFORM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 # The video plug-in is its own module (below), not part of the static library.
 list(FILTER HANDCAP_PLATFORM_SOURCES EXCLUDE REGEX ".*/video/plugin/.*")
+# Clocks and threads are their own small library: the pipeline engine
+# (engine/pipeline) needs them and nothing else of the platform.
+file(GLOB HANDCAP_PLATFORM_CORE_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/clock/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/thread/*.cpp)
+list(REMOVE_ITEM HANDCAP_PLATFORM_SOURCES ${HANDCAP_PLATFORM_CORE_SOURCES})
+add_library(handcap_platform_core STATIC ${HANDCAP_PLATFORM_CORE_SOURCES})
+target_include_directories(handcap_platform_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(handcap_platform_core PUBLIC Threads::Threads PRIVATE handcap_options)
 if(NOT HANDCAP_WITH_LIBCAMERA)
   list(FILTER HANDCAP_PLATFORM_SOURCES EXCLUDE REGEX ".*/libcamera/libcamera_backend\\.cpp$")
 endif()
 add_library(handcap_platform STATIC ${HANDCAP_PLATFORM_SOURCES})
 target_include_directories(handcap_platform PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handcap_platform
-  PUBLIC handcap_kernels opencv_core opencv_imgproc fmt::fmt spdlog::spdlog Threads::Threads
+  PUBLIC handcap_platform_core handcap_kernels opencv_core opencv_imgproc fmt::fmt spdlog::spdlog Threads::Threads
   PRIVATE handcap_options PNG::PNG JPEG::JPEG ${CMAKE_DL_LIBS})
 # Where an installed handcap looks for its video plug-in (platform/video/video_io.hpp).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/video/video_io.cpp PROPERTIES COMPILE_DEFINITIONS

@@ -5,6 +5,10 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 file(GLOB HANDCAP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
+# The pipeline engine's tests (rings, pools, stage threads) are their own
+# binary over handcap_pipeline alone: the ThreadSanitizer job builds just them.
+file(GLOB HANDCAP_PIPELINE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_pipeline_*.cpp)
+list(REMOVE_ITEM HANDCAP_TEST_SOURCES ${HANDCAP_PIPELINE_TEST_SOURCES})
 add_library(handcap_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
 target_include_directories(handcap_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handcap_test_support PUBLIC handcap_engine GTest::gtest PRIVATE handcap_options)
@@ -23,8 +27,10 @@ target_compile_definitions(handcap_test_support PUBLIC
   HANDCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HANDCAP_BINARY="${HANDCAP_TEST_BINARY}")
 
 add_executable(handcap_tests ${HANDCAP_TEST_SOURCES})
-# PNG::PNG: test_platform_image.cpp writes the PNG layouts the product does not.
-target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_engine handcap_platform GTest::gtest_main PNG::PNG handcap_options)
+# PNG::PNG, JPEG::JPEG: test_platform_image.cpp writes the PNG layouts and the
+# CMYK JPEGs the product does not.
+target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_engine handcap_platform GTest::gtest_main
+  PNG::PNG JPEG::JPEG handcap_options)
 add_dependencies(handcap_tests handcap)
 # The test binary loads the video plug-in from the build folder
 # (tests/support/test_support.cpp points platform/video at it).
@@ -36,6 +42,11 @@ if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
   set(_handcap_test_timeout 1200)
 endif()
 gtest_discover_tests(handcap_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120
+  PROPERTIES TIMEOUT ${_handcap_test_timeout})
+
+add_executable(handcap_pipeline_tests ${HANDCAP_PIPELINE_TEST_SOURCES})
+target_link_libraries(handcap_pipeline_tests PRIVATE handcap_pipeline GTest::gtest_main handcap_options)
+gtest_discover_tests(handcap_pipeline_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120
   PROPERTIES TIMEOUT ${_handcap_test_timeout})
 
 if(HANDCAP_BUILD_BENCHMARKS)

@@ -27,6 +27,7 @@ struct BenchArgs {
   long long frames = 1300;
   int rendered = 600;  // distinct frames rendered; longer runs play them back and forth
   double fps = 30.0;
+  std::string policy = "replay";
   bool json = false;
   uint64_t synth_seed = 1;
   int spin_us = PipelineRunOptions::kAutoSpin;
@@ -71,7 +72,10 @@ int run_bench(BenchArgs& a) {
   auto stop_at = [&, base = opts.stop_requested] { return base() || done.load() >= a.frames; };
   opts.stop_requested = stop_at;
   PipelineRunOptions run;
-  run.policy = pipeline::OverloadPolicy::kReplay;
+  // Replay (default): a slow tracker delays the frames, none is dropped, so
+  // latency includes queueing; live: the oldest waiting frame is dropped, as
+  // with a camera.
+  run.policy = a.policy == "live" ? pipeline::OverloadPolicy::kLive : pipeline::OverloadPolicy::kReplay;
   run.idle_spin_us = a.spin_us;
   run.pin = a.pin;
   std::optional<PoseRecord> init = truth.front();
@@ -95,6 +99,7 @@ int run_bench(BenchArgs& a) {
     j["max_ms"] = ms(rep.end_to_end.max_ns);
     j["mean_ms"] = rep.end_to_end.mean_ns * 1e-6;
     j["dropped"] = rep.frames_dropped;
+    j["policy"] = a.policy;
     j["paced_fps"] = a.fps;
     j["method"] = a.tracker.method;
     j["particles"] = opts.params.filter.particles;
@@ -122,6 +127,8 @@ int run_bench(BenchArgs& a) {
                 ms(rep.end_to_end.p50_ns), ms(rep.end_to_end.p99_ns), ms(rep.end_to_end.max_ns), rep.frames_per_second,
                 static_cast<unsigned long long>(rep.frames_dropped), r.summary.ok,
                 static_cast<unsigned long long>(rep.frames_out));
+    std::printf("overload policy: %s\n", a.policy == "live" ? "live (the oldest waiting frame is dropped)"
+                                                            : "replay (frames wait, none is dropped; --policy live drops)");
     std::printf("resident memory: %.1f MiB at start, %.1f MiB at end\n", rss_start, rss_end);
     std::printf("cpu: %.1f s for the replay, %.2f cores busy on average\n", cpu_seconds, cpu_load);
     if (r.layout.pinned)
@@ -148,6 +155,11 @@ const RegisterCommand reg(
           ->capture_default_str()->check(CLI::Range(2, 20000));
       sub.add_option("--fps", a->fps, "Replay rate like a camera; 0 = as fast as possible (latency then includes queueing)")
           ->capture_default_str()->check(CLI::Range(0.0, 10000.0));
+      sub.add_option("--policy", a->policy,
+                     "Overload policy: replay = frames wait for the tracker, none dropped; live = the oldest waiting "
+                     "frame is dropped, as from a camera")
+          ->capture_default_str()
+          ->check(CLI::IsMember({"replay", "live"}));
       sub.add_flag("--json", a->json, "One JSON object on stdout");
       sub.add_option("--synth-seed", a->synth_seed, "Seed of the synthetic motion")->capture_default_str();
       add_spin_option(sub, a->spin_us);

@@ -8,7 +8,11 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/handcap/command.hpp"
+#include "apps/handcap/output_checks.hpp"
+#include "apps/handcap/tracker_options.hpp"
 #include "engine/calibration/hand_calibration.hpp"
+#include "engine/calibration/keypoint_calibration.hpp"
+#include "engine/tracker/track_loop.hpp"
 #include "engine/io/hand_json.hpp"
 #include "engine/tracker/track_input.hpp"
 #include "kernels/edges/edge_extractor.hpp"
@@ -24,8 +28,83 @@ struct CalibrateArgs {
   std::string source, out, hand, init;
   int frames = 12;
   int live_stride = 10;
+  std::string method = "auto";
   calibration::CalibrationParams params;
+  platform::SourceOptions source_options;
 };
+
+// The frames calibration reads: spread evenly over a sequence of known length
+// (always including the init CSV's frame), else every live_stride-th frame.
+class WantedFrames {
+ public:
+  WantedFrames(long long count, long long init_frame, int frames, int live_stride)
+      : count_(count), init_frame_(init_frame), stride_(live_stride) {
+    if (count > 0) {
+      const long long n = std::min<long long>(frames, count);
+      for (long long i = 0; i < n; ++i) wanted_.insert(n > 1 ? i * (count - 1) / (n - 1) : 0);
+      if (init_frame >= 0 && init_frame < count && !wanted_.count(init_frame)) {
+        wanted_.erase(std::prev(wanted_.end()));
+        wanted_.insert(init_frame);
+      }
+    }
+  }
+  bool operator()(long long index) const {
+    if (count_ > 0) return wanted_.count(index) > 0;
+    return index == init_frame_ || index % stride_ == 0;
+  }
+  // True once a sequence of known length is past its last wanted frame.
+  bool done(long long index) const { return count_ > 0 && index >= *wanted_.rbegin(); }
+
+ private:
+  long long count_, init_frame_;
+  int stride_;
+  std::set<long long> wanted_;
+};
+
+// From the hand networks' keypoints, any posture
+// (engine/calibration/keypoint_calibration.hpp). Returns false when fewer
+// than 3 frames had a confident hand (the caller may try the silhouette).
+// `in` delivers colour frames.
+bool calibrate_from_keypoints(const CalibrateArgs& a, TrackInput& in, const HandModel& start) {
+  const int w = in.info.width, h = in.info.height;
+  const WantedFrames wanted(in.info.frame_count, in.init ? in.init->frame : -1, a.frames, a.live_stride);
+  KeypointFrontEnd front;
+  front.configure(w, h, LandmarkerParams{});
+  std::vector<uint8_t> rgb(in.info.frame_bytes()), grey(static_cast<size_t>(w) * static_cast<size_t>(h));
+  calibration::KeypointCalibration cal;
+  cal.reset(start);
+  KeypointObservation kp;
+  platform::FrameMeta meta;
+  platform::Progress progress("calibrate: keypoints", a.frames);
+  in.source->start();
+  while (cal.frames() < std::min(a.frames, calibration::KeypointCalibration::kCapacity)) {
+    if (platform::stop_signalled()) break;
+    const platform::FrameStatus st = in.source->read(rgb.data(), meta);
+    if (st == platform::FrameStatus::kEndOfStream || st == platform::FrameStatus::kDeviceLost) break;
+    if (st != platform::FrameStatus::kOk) continue;
+    // Every frame goes through the networks (they follow the hand); the wanted ones count.
+    front.process(rgb.data(), grey.data(), kp);
+    if (wanted(meta.index) && cal.add(kp)) progress.update(cal.frames());
+    if (wanted.done(meta.index)) break;
+  }
+  in.source->stop();
+  progress.finish();
+  if (platform::stop_signalled()) return true;
+  if (cal.frames() < 3) {
+    spdlog::info("keypoints: a confident hand in {} frames only", cal.frames());
+    return false;
+  }
+  const HandModel m = cal.fit();
+  write_hand_json(a.out, m);
+  spdlog::info("calibrated on the keypoints of {} frames", cal.frames());
+  for (int f = 0; f < kFingers; ++f) {
+    const auto& fm = m.fingers[f];
+    spdlog::info("{:>6}: base ({:.1f}, {:.1f}) mm, lengths {:.1f} {:.1f} {:.1f} mm", kFingerNames[f], fm.base.x(),
+                 fm.base.y(), fm.lengths[0], fm.lengths[1], fm.lengths[2]);
+  }
+  spdlog::info("wrote {}", a.out);
+  return true;
+}
 
 int run_calibrate(CalibrateArgs& a) {
   {
@@ -37,28 +116,29 @@ int run_calibrate(CalibrateArgs& a) {
   }
   // The start model is --hand or the built-in one, never the sequence's own
   // hand.json (that is what is being measured).
-  TrackInput in = open_track_input(a.source, a.hand, a.init);
+  // Colour for the hand networks (--method keypoints or auto).
+  platform::SourceOptions source_options = a.source_options;
+  if (a.method != "silhouette") source_options.layout = platform::FrameLayout::kRgb8;
+  TrackInput in = open_track_input(a.source, a.hand, a.init, source_options);
+  check_outputs({{"--out", a.out}},
+                {{"sequence file", in.sequence_path},
+                 {"hand model", in.hand_path},
+                 {"sequence's hand model", in.sequence ? in.sequence->path_of(in.sequence->hand) : std::string()},
+                 {"init CSV", in.init_path}},
+                in.source.get());
   const HandModel start = a.hand.empty() ? default_hand_model() : in.model;
+  platform::install_stop_signals();
+  if (a.method != "silhouette") {
+    if (calibrate_from_keypoints(a, in, start)) return platform::stop_signalled() ? exit_code::kInterrupted : exit_code::kOk;
+    if (a.method == "keypoints") throw InputError(a.source + ": the hand networks found no hand to calibrate on");
+    spdlog::info("no hand for the networks: calibrating on the silhouette of an open hand");
+    in = open_track_input(a.source, a.hand, a.init, a.source_options);  // grey frames, from the start again
+  }
   const int w = in.info.width, h = in.info.height;
 
-  // Frames to use: spread evenly over a sequence of known length (always
-  // including the init CSV's frame), else every live_stride-th frame.
+  const WantedFrames is_wanted(in.info.frame_count, in.init ? in.init->frame : -1, a.frames, a.live_stride);
   const long long count = in.info.frame_count;
   const long long init_frame = in.init ? in.init->frame : -1;
-  std::set<long long> wanted;
-  if (count > 0) {
-    const long long n = std::min<long long>(a.frames, count);
-    for (long long i = 0; i < n; ++i) wanted.insert(n > 1 ? i * (count - 1) / (n - 1) : 0);
-    if (init_frame >= 0 && init_frame < count && !wanted.count(init_frame)) {
-      wanted.erase(std::prev(wanted.end()));
-      wanted.insert(init_frame);
-    }
-  }
-  auto is_wanted = [&](long long index) {
-    if (count > 0) return wanted.count(index) > 0;
-    return index == init_frame || index % a.live_stride == 0;
-  };
-
   kernels::EdgeExtractor extractor;
   kernels::EdgeParams ep;
   ep.distance_transform = false;
@@ -69,8 +149,6 @@ int run_calibrate(CalibrateArgs& a) {
   frame.allocate(w, h);
   calibration::HandCalibrator cal;
   cal.configure(start, w, h, a.params);
-
-  platform::install_stop_signals();
   int used = 0, refused = 0;
   {
     platform::Progress progress("calibrate: reading", a.frames);
@@ -100,7 +178,7 @@ int run_calibrate(CalibrateArgs& a) {
         ++refused;
         spdlog::warn("frame {}: {} (skipped)", meta.index, calibration::to_string(v));
       }
-      if (count > 0 && meta.index >= *wanted.rbegin()) break;
+      if (is_wanted.done(meta.index)) break;
     }
     in.source->stop();
     progress.finish();
@@ -152,6 +230,12 @@ const RegisterCommand reg(
           ->capture_default_str()->check(CLI::Range(1, 1000));
       sub.add_option("--sweeps", a->params.max_sweeps, "Most sweeps of the shape search")
           ->capture_default_str()->check(CLI::Range(1, 1000));
+      sub.add_option("--method", a->method,
+                     "keypoints: from the hand networks, any posture (palm points and segment lengths); "
+                     "silhouette: from an open hand's silhouette (palm, lengths and widths); auto: keypoints, "
+                     "else the silhouette")
+          ->capture_default_str()->check(CLI::IsMember({"auto", "keypoints", "silhouette"}));
+      add_source_limit_options(sub, a->source_options);
       sub.add_flag("!--no-widths", a->params.fit_widths, "Keep the start model's widths");
       sub.add_flag("!--no-palm", a->params.fit_palm, "Keep the start model's palm");
       return [a] { return run_calibrate(*a); };

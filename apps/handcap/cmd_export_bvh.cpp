@@ -1,11 +1,13 @@
 // handcap export-bvh: a pose CSV (tracker output or truth.csv) as BVH motion
 // for Blender and other animation tools (engine/io/bvh.hpp, docs/sources.md).
+#include <cmath>
 #include <cstdio>
 
 #include <spdlog/spdlog.h>
 
 #include "apps/handcap/command.hpp"
 #include "apps/handcap/options.hpp"
+#include "apps/handcap/output_checks.hpp"
 #include "engine/io/bvh.hpp"
 #include "engine/io/hand_json.hpp"
 #include "engine/io/pose_csv.hpp"
@@ -35,10 +37,11 @@ int run_export_bvh(const ExportBvhArgs& a) {
   if (!a.principal.empty()) {
     double cx = 0, cy = 0;
     char tail = 0;
-    if (std::sscanf(a.principal.c_str(), "%lf,%lf%c", &cx, &cy, &tail) != 2)
+    if (std::sscanf(a.principal.c_str(), "%lf,%lf%c", &cx, &cy, &tail) != 2 || !std::isfinite(cx) || !std::isfinite(cy))
       throw CLI::ValidationError("--principal", "expected CX,CY in pixels, got \"" + a.principal + "\"");
     o.principal_point = Eigen::Vector2d(cx, cy);
   }
+  check_outputs({{"--out", a.out}}, {{"pose CSV", a.csv}, {"hand model", a.hand}});
   const HandModel model = a.hand.empty() ? default_hand_model() : read_hand_json(a.hand);
   const std::vector<PoseRecord> rows = read_pose_csv(a.csv);
   write_bvh(a.out, model, rows, o);

@@ -439,6 +439,18 @@ void draw_plot(const std::string& path, const ConfigurationSpace& space, const G
   spdlog::info("wrote {}", path);
 }
 
+// Learning refuses samples that span no space (one row, constant data) with
+// std::invalid_argument / std::domain_error: the input's fault, exit 3.
+LearnedSpace learn_or_input_error(const GloveSamples& train, const LearnOptions& options, const HandModel& model) {
+  try {
+    return learn_space(train.joints, options, model, "{}");
+  } catch (const std::invalid_argument& e) {
+    throw InputError(fmt::format("--glove: cannot learn a space from these {} samples: {}", train.size(), e.what()));
+  } catch (const std::domain_error& e) {
+    throw InputError(fmt::format("--glove: cannot learn a space from these {} samples: {}", train.size(), e.what()));
+  }
+}
+
 int run_learn_space(const LearnSpaceArgs& a) {
   const NeutralMode neutral = parse_neutral(a.neutral);
   const HandModel& model = default_hand_model();
@@ -458,7 +470,7 @@ int run_learn_space(const LearnSpaceArgs& a) {
                train.count(GloveDataset::kGraspDb14));
 
   // 3. Learn; the provenance records what learning decided.
-  const LearnedSpace learned = learn_space(train.joints, a.learn, model, "{}");
+  const LearnedSpace learned = learn_or_input_error(train, a.learn, model);
   const LearnReport& rep = learned.report;
   SpaceDefinition definition = learned.space.definition();
   definition.provenance = make_provenance(a, neutral, prepared, train, held, rep).dump();

@@ -11,6 +11,8 @@
 #include "engine/tracker/tracking_pipeline.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/tracker_params.hpp"
+#include "platform/net/udp_sink.hpp"
+#include "platform/sources/frame_source.hpp"
 
 namespace handcap::app {
 
@@ -92,8 +94,39 @@ inline void add_pin_option(CLI::App& sub, PinThreads& pin) {
                  "Thread placement: on = every stage thread on the first allowed CPU and the weighting workers "
                  "on the others; off = left to the scheduler; auto = on for a camera or paced replay, off for "
                  "a file read as fast as it decodes")
-      ->transform(CLI::CheckedTransformer(kChoices, CLI::ignore_case))
+      // The description names the choices: the default one would print the
+      // enum's values, which are bytes (control characters).
+      ->transform(CLI::CheckedTransformer(kChoices, CLI::ignore_case).description("{auto,on,off}"))
       ->default_str("auto");
+}
+
+// --udp's HOST:PORT checked while the command line is parsed (exit 2).
+inline CLI::Validator udp_target_validator() {
+  return CLI::Validator(
+      [](std::string& text) {
+        try {
+          std::string host;
+          uint16_t port = 0;
+          platform::parse_udp_target(text, host, port);
+          return std::string();
+        } catch (const std::exception& e) {
+          return std::string(e.what());
+        }
+      },
+      "HOST:PORT");
+}
+
+// The frame sources' resource limits (platform::SourceOptions).
+inline void add_source_limit_options(CLI::App& sub, platform::SourceOptions& o) {
+  sub.add_option("--max-frame-pixels", o.max_frame_pixels,
+                 "Refuse frames larger than this many pixels (exit 3) before allocating for them")
+      ->capture_default_str()
+      ->check(CLI::Range(256LL, platform::kMaxImagePixels));
+  sub.add_option("--max-missing-frames", o.max_missing_frames,
+                 "A numbered sequence ends (exit 3, rows so far written) after this many missing frame files in a "
+                 "row; 0 = never")
+      ->capture_default_str()
+      ->check(CLI::Range(0LL, 10000000LL));
 }
 
 }  // namespace handcap::app

@@ -3,13 +3,14 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/model/kinematics.hpp"
+#include "kernels/raster/raster_index.hpp"
 
 namespace handcap {
 
 namespace {
 cv::Point to_pixel(const Eigen::Vector2d& p) {
   // Fixed point with 4 fractional bits for sub-pixel accurate anti-aliased lines.
-  return {static_cast<int>(std::lround(p.x() * 16.0)), static_cast<int>(std::lround(p.y() * 16.0))};
+  return {kernels::round_saturated(p.x() * 16.0), kernels::round_saturated(p.y() * 16.0)};
 }
 }  // namespace
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "engine/model/hand_raster.hpp"
+#include "kernels/raster/raster_index.hpp"
 
 namespace handcap {
 
@@ -16,14 +17,6 @@ constexpr int kPrimitives = kPatches + 1;  // palm + patches
 inline int32_t to_fixed(double v) noexcept {
   const double f = v * kernels::kFixedOne;
   return static_cast<int32_t>(f >= 0.0 ? f + 0.5 : f - 0.5);
-}
-
-// (int) floor(v) for |v| < 2^31 without floor (a call or a dozen
-// instructions on the baseline x86-64, which has no roundsd); exact:
-// truncation, one less when it rounded up.
-inline int floor_to_int(double v) noexcept {
-  const int t = static_cast<int>(v);
-  return t - (static_cast<double>(t) > v ? 1 : 0);
 }
 
 // Image point to raster coordinates (pixel centres of a 1/scale raster).
@@ -84,6 +77,12 @@ void sort_far_to_near(int* order, int n, const double* key) noexcept {
 // The silhouette terms of eq. 8 (area) and of the overlap extension, from
 // t.model_area and t.overlap_area.
 void set_silhouette_terms(LikelihoodTerms& t, int image_area, const LikelihoodParams& params) noexcept {
+  // A frame without silhouette says nothing about the hand's shape (the
+  // tracker calls such a frame hand-less unless keypoints say otherwise).
+  if (image_area <= 0) {
+    t.area = t.overlap = 0.0;
+    return;
+  }
   const double sigma_a = std::max(1.0, params.sigma_area_frac * image_area);
   const double da = static_cast<double>(image_area - t.model_area);
   t.area = -da * da / (2.0 * sigma_a * sigma_a);
@@ -204,8 +203,8 @@ void HandLikelihood::add_segment_points(Scratch& s, const Eigen::Vector2d& a, co
     bool visible = len >= 2.0 && q.x() >= 0 && q.y() >= 0 && q.x() <= width_ - 1 && q.y() <= height_ - 1;
     if (visible) {
       const Eigen::Vector2d probe = q + probe_step;
-      const int rx = floor_to_int((probe.x() + 0.5) * inv);
-      const int ry = floor_to_int((probe.y() + 0.5) * inv);
+      const int rx = kernels::floor_saturated((probe.x() + 0.5) * inv);
+      const int ry = kernels::floor_saturated((probe.y() + 0.5) * inv);
       visible = label_at(rx, ry) == label;
     }
     if (visible) {
@@ -325,7 +324,8 @@ LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAng
   s.points.count = 0;
   add_finger_points(s, f, pose.s, label_at);
   finish_edge_terms(s, t);
-  t.total = t.edge + t.area + t.overlap;
+  t.keypoints = keypoint_term(pose, s.geometry, 1u << f);
+  t.total = t.edge + t.area + t.overlap + t.keypoints;
   return t;
 }
 
@@ -346,8 +346,35 @@ LikelihoodTerms HandLikelihood::evaluate(const Pose& pose, const JointAngles& jo
   for (int f = 0; f < kFingers; ++f)
     if (finger_mask & (1u << f)) add_finger_points(s, f, pose.s, label_at);
   finish_edge_terms(s, t);
-  t.total = t.edge + t.area + t.overlap;
+  t.keypoints = keypoint_term(pose, s.geometry, finger_mask);
+  t.total = t.edge + t.area + t.overlap + t.keypoints;
   return t;
+}
+
+void HandLikelihood::set_keypoints(const KeypointObservation* kp) noexcept {
+  have_keypoints_ = kp != nullptr && kp->hand && params_.keypoint_weight > 0;
+  if (!have_keypoints_) return;
+  kp_uv_ = kp->uv;
+  kp_weight_ = kp->weight;
+}
+
+double HandLikelihood::keypoint_term(const Pose& pose, const HandGeometry& g, uint32_t mask) const noexcept {
+  if (!have_keypoints_) return 0.0;
+  const double inv_var = 1.0 / (params_.keypoint_sigma_px * params_.keypoint_sigma_px);
+  double sum = 0.0;
+  auto add = [&](int k) {
+    const double w = kp_weight_[static_cast<size_t>(k)];
+    if (!(w > 0)) return;
+    const double d2 = (project(pose, g.keypoints[static_cast<size_t>(k)]) - kp_uv_[static_cast<size_t>(k)]).squaredNorm();
+    sum += w * std::log1p(d2 * inv_var);
+  };
+  add(0);
+  for (int f = 0; f < kFingers; ++f) {
+    add(1 + 4 * f);  // the finger's base: fixed by the pose alone
+    if (mask & (1u << f))
+      for (int k = 2; k <= 4; ++k) add(k + 4 * f);
+  }
+  return -params_.keypoint_weight * sum;
 }
 
 void HandLikelihood::find_fingertips(const Pose& pose, const JointAngles& joints, int slot,
@@ -370,15 +397,15 @@ void HandLikelihood::find_fingertips(const Pose& pose, const JointAngles& joints
     if (len < 3.0) continue;  // distal patch seen end-on: no tip edge to find
     const Eigen::Vector2d dir = axis / len;
     const Eigen::Vector2d probe = tip - dir * (1.5 * params_.raster_scale);
-    if (s.raster.at_clamped(static_cast<int>(std::floor((probe.x() + 0.5) * inv)),
-                            static_cast<int>(std::floor((probe.y() + 0.5) * inv))) != patch_label(patch_index(f, 2)))
+    if (s.raster.at_clamped(kernels::floor_saturated((probe.x() + 0.5) * inv),
+                            kernels::floor_saturated((probe.y() + 0.5) * inv)) != patch_label(patch_index(f, 2)))
       continue;  // the tip is hidden
     int best = L + 1;
     for (int d = 0; d <= L && best > L; ++d)
       for (int sign : {1, -1}) {
         const int dd = sign * d;
-        const int x = static_cast<int>(std::lround(tip.x() + dd * dir.x()));
-        const int y = static_cast<int>(std::lround(tip.y() + dd * dir.y()));
+        const int x = kernels::round_saturated(tip.x() + dd * dir.x());
+        const int y = kernels::round_saturated(tip.y() + dd * dir.y());
         if (x < 0 || y < 0 || x >= width_ || y >= height_) continue;
         if (map.data[(y + map.pad) * map.stride + x + map.pad] > 0.f) {
           best = dd;

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "engine/filter/keypoint_observation.hpp"
 #include "engine/model/kinematics.hpp"
 #include "engine/model/pose.hpp"
 #include "kernels/edges/edge_maps.hpp"
@@ -60,12 +61,21 @@ struct LikelihoodParams {
   // point count alone then wins: the hook-versus-MCP confusion measured on
   // the synthetic sequences. false: every visible point weighs 1 (the paper).
   bool length_weighted_points = true;
+  // Beyond the paper: learned keypoints as extra points (set_keypoints()).
+  // Each observed keypoint k adds  -w_k * keypoint_weight * log(1 + d_k^2 / sigma^2),
+  // a Cauchy error on the image distance d_k between the hypothesis' keypoint
+  // and the observed one (sigma = keypoint_sigma_px): a few pixels cost
+  // little, a far keypoint costs about log(d^2) and no more, so one wrong
+  // keypoint does not dominate. 0: off.
+  double keypoint_weight = 3.0;
+  double keypoint_sigma_px = 6.0;
 };
 
 struct LikelihoodTerms {
   double edge = 0.0;     // sum_k log p^e_k
   double area = 0.0;     // log p^a
   double overlap = 0.0;  // silhouette overlap term (extension)
+  double keypoints = 0.0;  // learned keypoints term (extension; 0 without keypoints)
   double total = 0.0;
   int visible_points = 0;
   double visible_weight = 0.0;  // sum of the visible points' weights (= visible_points when unweighted)
@@ -83,9 +93,13 @@ class HandLikelihood {
   // Per frame, before any evaluate(): copies the frame's edge map into the
   // padded search map and downsamples the silhouette. No allocation.
   void prepare_frame(const kernels::EdgeMaps& maps) noexcept;
+  // The frame's learned keypoints (copied; null or no hand: no keypoint term).
+  // Call after prepare_frame(), before any evaluate(). No allocation.
+  void set_keypoints(const KeypointObservation* kp) noexcept;
 
   // log p(Z | X) of one hypothesis (pose, joints in degrees of this model).
-  // Only the sample points of fingers in `finger_mask` contribute edge terms.
+  // Only the sample points of fingers in `finger_mask` contribute edge terms,
+  // and only their keypoints (with the palm's) keypoint terms.
   // Thread-safe across distinct `slot`s; no allocation.
   LikelihoodTerms evaluate(const Pose& pose, const JointAngles& joints, int slot,
                            uint32_t finger_mask = kAllFingers) noexcept;
@@ -140,6 +154,8 @@ class HandLikelihood {
   template <class LabelAt>
   void add_finger_points(Scratch& s, int finger, double pose_scale, LabelAt&& label_at) noexcept;
   void rasterize(const Pose& pose, Scratch& s) noexcept;
+  // The keypoint term of the palm's keypoints and those of the fingers in `mask`.
+  double keypoint_term(const Pose& pose, const HandGeometry& g, uint32_t mask) const noexcept;
   // Runs the edge-search kernel over s.points and fills t's edge terms.
   void finish_edge_terms(Scratch& s, LikelihoodTerms& t) const noexcept;
   template <class LabelAt>
@@ -158,6 +174,9 @@ class HandLikelihood {
   kernels::PixelBox edge_box_, low_box_;
   int image_area_ = 0;  // low-resolution pixels
   std::vector<Scratch> scratch_;
+  bool have_keypoints_ = false;
+  std::array<Eigen::Vector2d, kKeypoints> kp_uv_ = zero_vectors<Eigen::Vector2d, kKeypoints>();
+  std::array<double, kKeypoints> kp_weight_{};
 };
 
 }  // namespace handcap

@@ -8,6 +8,8 @@
 
 #include <tbb/parallel_for.h>
 
+#include "platform/terminal/signals.hpp"
+
 namespace handcap {
 
 namespace {
@@ -94,6 +96,7 @@ int JointRefiner::refine_finger(const Pose& pose, const JointAngles& start, cons
   // objective is `best` on entry; both improved in place.
   auto pattern_search = [&](JointAngles& x) {
     for (size_t level = static_cast<size_t>(first_level); level < params_.steps_deg.size(); ++level) {
+      if (platform::stop_signalled()) break;  // SIGINT: keep the best so far, the run ends after this frame
       const double step = params_.steps_deg[level];
       for (int sweep = 0; sweep < params_.sweeps_per_step; ++sweep) {
         bool improved = false;

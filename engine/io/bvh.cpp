@@ -13,6 +13,7 @@
 
 #include "engine/model/pose.hpp"
 #include "platform/errors.hpp"
+#include "platform/files/output_file.hpp"
 
 namespace handcap {
 
@@ -155,6 +156,19 @@ std::array<Eigen::Matrix3d, kPatches> bvh_joint_rotations(const HandModel& model
 
 namespace {
 
+// Farther than this from the first frame's palm (a kilometre) a root
+// position is an error in the CSV, not motion.
+constexpr double kMaxRootPositionMm = 1e6;
+
+Eigen::Vector2d principal_point(const std::vector<PoseRecord>& rows, const BvhOptions& options) {
+  return options.principal_point.value_or(Eigen::Vector2d(rows.front().pose.tx, rows.front().pose.ty));
+}
+
+// The palm centre in the camera frame, mm (bvh.hpp, "Root position").
+Eigen::Vector3d camera_position(const Pose& p, const Eigen::Vector2d& centre, double s0, double depth0_mm) {
+  return {(p.tx - centre.x()) / p.s, (p.ty - centre.y()) / p.s, depth0_mm * (s0 / p.s - 1.0)};
+}
+
 void validate(const std::vector<PoseRecord>& rows, const BvhOptions& options) {
   if (rows.empty()) throw InputError("BVH export: the pose CSV has no rows");
   if (!(options.fps > 0.0 && std::isfinite(options.fps))) throw InputError("BVH export: fps must be > 0");
@@ -162,6 +176,17 @@ void validate(const std::vector<PoseRecord>& rows, const BvhOptions& options) {
     throw InputError("BVH export: depth0 must be > 0 mm");
   for (const PoseRecord& r : rows)
     if (!(r.pose.s > 0.0)) throw InputError(fmt::format("BVH export: frame {}: scale s must be > 0", r.frame));
+  if (options.principal_point && !options.principal_point->allFinite())
+    throw InputError("BVH export: the principal point must be finite");
+  const Eigen::Vector2d centre = principal_point(rows, options);
+  for (const PoseRecord& r : rows) {
+    const Eigen::Vector3d p = camera_position(r.pose, centre, rows.front().pose.s, options.depth0_mm);
+    for (int k = 0; k < 3; ++k)
+      if (!(std::abs(p[k]) <= kMaxRootPositionMm))
+        throw InputError(fmt::format("BVH export: frame {}: scale s {:g} and tx, ty {:g}, {:g} put the palm {:g} mm "
+                                     "along {} (limit {:g} mm)",
+                                     r.frame, r.pose.s, r.pose.tx, r.pose.ty, p[k], "xyz"[k], kMaxRootPositionMm));
+  }
 }
 
 // Writes the BVH text in pieces to `emit` (the hierarchy, then one motion line
@@ -174,8 +199,7 @@ void emit_bvh(const HandModel& model, const std::vector<PoseRecord>& rows, const
   fmt::format_to(std::back_inserter(out), "MOTION\nFrames: {}\nFrame Time: {:.9f}\n", rows.size(), 1.0 / options.fps);
   emit(std::string_view(out.data(), out.size()));
 
-  const Eigen::Vector2d centre =
-      options.principal_point.value_or(Eigen::Vector2d(rows.front().pose.tx, rows.front().pose.ty));
+  const Eigen::Vector2d centre = principal_point(rows, options);
   const double s0 = rows.front().pose.s;
   // Previous frame's Euler angles per rotating joint (root, wrist, 15 finger
   // joints), so each curve picks the solution nearest its last value.
@@ -187,9 +211,7 @@ void emit_bvh(const HandModel& model, const std::vector<PoseRecord>& rows, const
   for (const PoseRecord& r : rows) {
     out.clear();
     const Pose& p = r.pose;
-    const Eigen::Vector3d camera_position((p.tx - centre.x()) / p.s, (p.ty - centre.y()) / p.s,
-                                          options.depth0_mm * (s0 / p.s - 1.0));
-    const Eigen::Vector3d position = kCameraToWorld * camera_position;
+    const Eigen::Vector3d position = kCameraToWorld * camera_position(p, centre, s0, options.depth0_mm);
     fmt::format_to(std::back_inserter(out), "{:.9f} {:.9f} {:.9f}", clean(position.x()), clean(position.y()),
                    clean(position.z()));
     previous[0] = euler_zxy_deg(kCameraToWorld * nearest_rotation(p.R), previous[0]);
@@ -220,16 +242,13 @@ std::string bvh_string(const HandModel& model, const std::vector<PoseRecord>& ro
 void write_bvh(const std::string& path, const HandModel& model, const std::vector<PoseRecord>& rows,
                const BvhOptions& options) {
   validate(rows, options);  // before creating the file: a bad CSV leaves no empty .bvh behind
-  const bool to_stdout = path == "-";
-  FILE* file = to_stdout ? stdout : std::fopen(path.c_str(), "wb");
-  if (!file) throw OutputError(path + ": cannot open for writing: " + std::strerror(errno));
-  bool written = true;
-  emit_bvh(model, rows, options, [&](std::string_view piece) {
-    written = written && std::fwrite(piece.data(), 1, piece.size(), file) == piece.size();
+  platform::write_output_file(path, [&](std::FILE* file) {
+    bool written = true;
+    emit_bvh(model, rows, options, [&](std::string_view piece) {
+      written = written && std::fwrite(piece.data(), 1, piece.size(), file) == piece.size();
+    });
+    return written;
   });
-  const bool flushed = std::fflush(file) == 0;
-  const bool closed = to_stdout || std::fclose(file) == 0;
-  if (!written || !flushed || !closed) throw OutputError(path + ": write failed");
 }
 
 }  // namespace handcap

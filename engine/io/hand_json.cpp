@@ -1,9 +1,10 @@
 #include "engine/io/hand_json.hpp"
 
 #include <cmath>
-#include <fstream>
+#include <cstdio>
 
 #include "engine/io/json_fields.hpp"
+#include "platform/files/output_file.hpp"
 
 namespace handcap {
 
@@ -109,10 +110,8 @@ std::string hand_json_string(const HandModel& model) {
 }
 
 void write_hand_json(const std::string& path, const HandModel& model) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw OutputError(path + ": cannot open for writing");
-  out << hand_json_string(model);
-  if (!out.flush()) throw OutputError(path + ": write failed");
+  const std::string text = hand_json_string(model);
+  platform::write_output_file(path, [&](std::FILE* f) { return std::fwrite(text.data(), 1, text.size(), f) == text.size(); });
 }
 
 }  // namespace handcap

@@ -1,12 +1,11 @@
 #include "engine/io/pose_csv.hpp"
 
+#include <algorithm>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstring>
-#include <optional>
-#include <stdexcept>
 
+#include "engine/io/csv_text.hpp"
 #include "engine/io/format_error.hpp"
 
 namespace handcap {
@@ -15,137 +14,93 @@ namespace {
 
 constexpr std::array<std::string_view, 8> kPoseColumns = {"frame", "tx", "ty", "s", "qw", "qx", "qy", "qz"};
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return s;
-}
-
-void split(std::string_view line, std::vector<std::string_view>& out) {
-  out.clear();
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    out.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-}
-
-std::optional<double> to_double(std::string_view s) {
-  if (s.empty()) return std::nullopt;
-  if (s.front() == '+') s.remove_prefix(1);
-  double v = 0;
-  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
-  return v;
-}
-
 }  // namespace
 
 std::vector<PoseRecord> parse_pose_csv(std::string_view text, std::string_view source) {
-  auto fail = [&](size_t line, std::string_view where, std::string_view reason) -> void {
-    std::string w = "line " + std::to_string(line);
-    if (!where.empty()) w.append(", column ").append(where);
-    throw FormatError(source, w, reason);
-  };
-
-  std::vector<std::string_view> fields;
-  std::vector<std::string> header;
+  using csv_text::to_double;
+  csv_text::LineReader in(text, source);
+  if (!in.read_header()) throw FormatError(source, "", "empty file (no header line)");
   // Column index of each required field: 8 pose columns then the 20 joints.
   std::array<int, 8 + kJoints> col{};
-  col.fill(-1);
-  int status_col = -1, score_col = -1;
+  for (size_t k = 0; k < col.size(); ++k)
+    col[k] = in.required_column(k < 8 ? kPoseColumns[k] : kJointColumns[k - 8]);
+  const int status_col = in.column("status"), score_col = in.column("score");
+  // k0_u, k0_v ... k20_u, k20_v: all of them or none.
+  std::array<int, 2 * kKeypoints> kp_col{};
+  int kp_present = 0;
+  for (int k = 0; k < 2 * kKeypoints; ++k) {
+    kp_col[k] = in.column(fmt::format("k{}_{}", k / 2, k % 2 == 0 ? 'u' : 'v'));
+    kp_present += kp_col[k] >= 0;
+  }
+  if (kp_present > 0 && kp_present < 2 * kKeypoints)
+    for (int k = 0; k < 2 * kKeypoints; ++k)
+      if (kp_col[k] < 0)
+        in.fail(fmt::format("k{}_{}", k / 2, k % 2 == 0 ? 'u' : 'v'),
+                "keypoint column missing from the header (the other keypoint columns are there)");
+
+  std::vector<std::string_view> fields;
   std::vector<PoseRecord> records;
-
-  size_t pos = 0, line_no = 0;
-  bool have_header = false;
-  while (pos < text.size()) {
-    size_t eol = text.find('\n', pos);
-    if (eol == std::string_view::npos) eol = text.size();
-    std::string_view line = text.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (trim(line).empty()) {
-      // A blank last line is a trailing newline; a blank line in between is not a row.
-      if (pos >= text.size()) break;
-      fail(line_no, "", "empty line");
-    }
-    if (line.size() > 1'000'000) fail(line_no, "", "line too long");
-    split(line, fields);
-
-    if (!have_header) {
-      have_header = true;
-      if (fields.size() > kMaxCsvColumns)
-        fail(line_no, "", "too many columns (" + std::to_string(fields.size()) + ", limit " +
-                              std::to_string(kMaxCsvColumns) + ")");
-      for (size_t i = 0; i < fields.size(); ++i) {
-        const std::string name(fields[i]);
-        for (const auto& h : header)
-          if (h == name) fail(line_no, quote_input(name), "duplicate column name");
-        header.push_back(name);
-        for (size_t k = 0; k < kPoseColumns.size(); ++k)
-          if (name == kPoseColumns[k]) col[k] = static_cast<int>(i);
-        for (int k = 0; k < kJoints; ++k)
-          if (name == kJointColumns[k]) col[8 + k] = static_cast<int>(i);
-        if (name == "status") status_col = static_cast<int>(i);
-        if (name == "score") score_col = static_cast<int>(i);
-      }
-      for (size_t k = 0; k < col.size(); ++k)
-        if (col[k] < 0) {
-          const std::string_view missing = k < 8 ? kPoseColumns[k] : kJointColumns[k - 8];
-          fail(line_no, missing, "required column missing from the header");
-        }
-      continue;
-    }
-
-    if (fields.size() != header.size())
-      fail(line_no, "", "expected " + std::to_string(header.size()) + " fields, got " + std::to_string(fields.size()));
-    if (records.size() >= kMaxCsvRows) fail(line_no, "", "too many rows");
-
+  while (in.next_row(fields)) {
+    if (records.size() >= csv_text::kMaxRows) in.fail("", "too many rows");
     PoseRecord rec;
     double v[8 + kJoints];
     for (size_t k = 0; k < col.size(); ++k) {
       const auto d = to_double(fields[col[k]]);
-      if (!d) fail(line_no, header[col[k]], "not a finite number: " + quote_input(fields[col[k]]));
+      if (!d) in.fail_at(col[k], "not a finite number: " + quote_input(fields[col[k]]));
       v[k] = *d;
     }
-    if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > 1e9) fail(line_no, "frame", "must be a non-negative integer");
+    if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > csv_text::kMaxFrame)
+      in.fail("frame", "must be a non-negative integer");
     rec.frame = static_cast<int>(v[0]);
     if (!records.empty() && rec.frame <= records.back().frame)
-      fail(line_no, "frame", "frames must be strictly increasing");
+      in.fail("frame", "frames must be strictly increasing");
     rec.pose.tx = v[1];
     rec.pose.ty = v[2];
     rec.pose.s = v[3];
-    if (!(rec.pose.s > 0)) fail(line_no, "s", "scale must be > 0");
+    if (!(rec.pose.s > 0)) in.fail("s", "scale must be > 0");
     const Eigen::Quaterniond q(v[4], v[5], v[6], v[7]);
     const double qn = q.norm();
-    if (std::abs(qn - 1.0) > 1e-2) fail(line_no, "qw", "quaternion is not unit length (norm " + std::to_string(qn) + ")");
+    if (std::abs(qn - 1.0) > 1e-2) in.fail("qw", "quaternion is not unit length (norm " + std::to_string(qn) + ")");
     rec.pose.R = rotation_from_quaternion(q);
     for (int k = 0; k < kJoints; ++k) {
       rec.joints[k] = v[8 + k];
-      if (std::abs(rec.joints[k]) > 360.0) fail(line_no, kJointColumns[k], "joint angle beyond 360 degrees");
+      if (std::abs(rec.joints[k]) > 360.0) in.fail(kJointColumns[k], "joint angle beyond 360 degrees");
     }
     if (status_col >= 0) rec.status = std::string(fields[status_col]);
     if (score_col >= 0) {
       if (const auto d = to_double(fields[score_col])) rec.score = *d;
     }
+    if (kp_present > 0) {
+      int empty = 0;
+      for (const int c : kp_col) empty += fields[c].empty();
+      if (empty > 0 && empty < 2 * kKeypoints)
+        for (const int c : kp_col)
+          if (fields[c].empty()) in.fail_at(c, "empty, but other keypoint columns of the row are not (all or none)");
+      if (empty == 0) {
+        auto& pts = rec.keypoints.emplace();
+        for (int k = 0; k < 2 * kKeypoints; ++k) {
+          const int c = kp_col[k];
+          const auto d = to_double(fields[c]);
+          if (!d) in.fail_at(c, "not a finite number: " + quote_input(fields[c]));
+          if (std::abs(*d) > csv_text::kMaxPixel) in.fail_at(c, "beyond the image coordinate limit (1e6 px)");
+          pts[k / 2][k % 2] = *d;
+        }
+      }
+    }
     records.push_back(std::move(rec));
   }
-  if (!have_header) throw FormatError(source, "", "empty file (no header line)");
   return records;
 }
 
 std::vector<PoseRecord> read_pose_csv(const std::string& path) {
-  return parse_pose_csv(read_text_file(path, kMaxCsvBytes), path);
+  return parse_pose_csv(read_text_file(path, csv_text::kMaxFileBytes), path);
 }
 
 PoseCsvWriter::~PoseCsvWriter() { close(); }
 
-void PoseCsvWriter::open(const std::string& path, Columns columns) {
+void PoseCsvWriter::open(const std::string& path, Columns columns, const std::string& display_name) {
   close();
-  path_ = path;
+  path_ = display_name.empty() ? path : display_name;
   columns_ = columns;
   ok_ = true;
   if (path == "-") {
@@ -153,7 +108,7 @@ void PoseCsvWriter::open(const std::string& path, Columns columns) {
     owns_ = false;
   } else {
     file_ = std::fopen(path.c_str(), "wb");
-    if (!file_) throw OutputError(path + ": cannot open for writing: " + std::strerror(errno));
+    if (!file_) throw OutputError(path_ + ": cannot open for writing: " + std::strerror(errno));
     owns_ = true;
   }
   buf_.clear();
@@ -196,6 +151,7 @@ bool PoseCsvWriter::write(const PoseRecord& rec, const std::array<Eigen::Vector2
   if (columns_.latency) fmt::format_to(out, ",{:.3f}", latency_ms);
   buf_.push_back('\n');
   if (std::fwrite(buf_.data(), 1, buf_.size(), file_) != buf_.size()) fail();
+  if (flush_each_row_ && ok_ && std::fflush(file_) != 0) fail();
   return ok_;
 }
 
@@ -216,6 +172,25 @@ bool PoseCsvWriter::close() noexcept {
   if (owns_ && std::fclose(file_) != 0) fail();
   file_ = nullptr;
   return ok_;
+}
+
+void check_pose_in_view(const PoseRecord& row, const HandModel& model, int width, int height,
+                        const std::string& source) {
+  const double side = static_cast<double>(std::max(width, height));
+  const double limit = kMaxViewMultiple * side;
+  const double span = 2.0 * row.pose.s * hand_reach_mm(model);
+  const std::string where = fmt::format("frame {}, column ", row.frame);
+  if (!(span >= kMinHandSpanPx) || !(span <= limit))
+    throw FormatError(source, where + "s",
+                      fmt::format("scale {:g} px/mm draws the hand {:g} px across; a {}x{} image needs {:g} to {:g} px",
+                                  row.pose.s, span, width, height, kMinHandSpanPx, limit));
+  const double cx = 0.5 * (width - 1), cy = 0.5 * (height - 1);
+  if (!(std::abs(row.pose.tx - cx) <= limit))
+    throw FormatError(source, where + "tx",
+                      fmt::format("{:g} px is more than {:g} px from the {}x{} image", row.pose.tx, limit, width, height));
+  if (!(std::abs(row.pose.ty - cy) <= limit))
+    throw FormatError(source, where + "ty",
+                      fmt::format("{:g} px is more than {:g} px from the {}x{} image", row.pose.ty, limit, width, height));
 }
 
 void write_pose_csv(const std::string& path, const std::vector<PoseRecord>& records) {

@@ -76,6 +76,14 @@ HandModel scaled(const HandModel& model, double factor) {
   return out;
 }
 
+double hand_reach_mm(const HandModel& model) {
+  double reach = 0.0;
+  for (const Eigen::Vector2d& v : model.palm_polygon) reach = std::max(reach, v.norm());
+  for (const FingerModel& f : model.fingers)
+    reach = std::max(reach, f.base.norm() + f.lengths[0] + f.lengths[1] + f.lengths[2]);
+  return reach;
+}
+
 double polygon_signed_area(const std::vector<Eigen::Vector2d>& polygon) {
   double a = 0.0;
   const size_t n = polygon.size();

@@ -19,6 +19,16 @@ inline constexpr int kPatchesPerFinger = 3;
 inline constexpr int kPatches = kFingers * kPatchesPerFinger;  // 15
 inline constexpr int kKeypoints = 21;
 
+// N zero vectors. Eigen's fixed-size default constructor leaves the values
+// undefined, and `std::array<Eigen::Vector2d, N> a{}` default-constructs
+// every element, so arrays of points are initialised from this instead.
+template <class Vector, std::size_t N>
+std::array<Vector, N> zero_vectors() noexcept {
+  std::array<Vector, N> a;
+  a.fill(Vector::Zero());
+  return a;
+}
+
 enum Finger : int { kThumb = 0, kIndex = 1, kMiddle = 2, kRing = 3, kLittle = 4 };
 
 // Per finger the four joints, in the order of the spec's kinematics.
@@ -87,6 +97,10 @@ JointAngles mirrored_joints(const JointAngles& joints);
 
 // Scales every length in the model (palm, bases, lengths, widths) by `factor`.
 HandModel scaled(const HandModel& model, double factor);
+
+// Largest distance (mm) of any model point from the palm centre at any joint
+// angles: the farthest palm vertex, or a finger's base plus its three lengths.
+double hand_reach_mm(const HandModel& model);
 
 // Signed area of a polygon (positive for counter-clockwise), shoelace formula.
 double polygon_signed_area(const std::vector<Eigen::Vector2d>& polygon);

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <optional>
 
+#include "engine/io/csv_text.hpp"
 #include "engine/io/format_error.hpp"
 
 namespace handcap::space {
@@ -68,14 +69,7 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
-std::optional<double> to_double(std::string_view s) {
-  if (s.empty()) return std::nullopt;
-  if (s.front() == '+') s.remove_prefix(1);
-  double v = 0;
-  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
-  return v;
-}
+using csv_text::to_double;
 
 // Calls fn(line_number, line) for every line; a blank line is an error
 // except at the very end (trailing newlines).
@@ -98,17 +92,11 @@ void for_each_line(std::string_view text, std::string_view source, Fn&& fn) {
 }
 
 void split(std::string_view line, bool on_comma, std::vector<std::string_view>& out) {
-  out.clear();
   if (on_comma) {
-    size_t start = 0;
-    while (true) {
-      const size_t comma = line.find(',', start);
-      out.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
-      if (comma == std::string_view::npos) break;
-      start = comma + 1;
-    }
+    csv_text::split(line, out);
     return;
   }
+  out.clear();
   size_t i = 0;
   while (i < line.size()) {
     while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;

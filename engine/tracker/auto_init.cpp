@@ -4,6 +4,7 @@
 
 #include "engine/model/hand_raster.hpp"
 #include "engine/model/kinematics.hpp"
+#include "platform/terminal/signals.hpp"
 
 namespace handcap {
 
@@ -53,11 +54,7 @@ void HandFinder::configure(const HandModel& model, const JointAngles& open_joint
   params_ = params;
   rasterizer_.configure(model_);
   // Room for any posture: the chains' total reach around the palm.
-  double reach = 0.0;
-  for (const auto& p : model.palm_polygon) reach = std::max(reach, p.norm());
-  double longest = 0.0;
-  for (const auto& f : model.fingers) longest = std::max(longest, f.base.norm() + f.lengths[0] + f.lengths[1] + f.lengths[2]);
-  reach = std::max(reach, longest) + 20.0;
+  const double reach = hand_reach_mm(model) + 20.0;
   const int side = static_cast<int>(2.0 * reach * kModelScale) + 8;
   raster_.configure(side, side, false);
   mask_.assign(static_cast<size_t>(side) * side, 0);
@@ -117,7 +114,7 @@ bool HandFinder::fit(const kernels::EdgeMaps& maps, const JointAngles& joints, H
   }
   // Local search: rotation and scale about the moment estimate, re-centred.
   double dpsi = params_.search_psi_deg, dscale = params_.search_scale;
-  for (int round = 0; round < params_.search_rounds; ++round) {
+  for (int round = 0; round < params_.search_rounds && !platform::stop_signalled(); ++round) {
     const double psi_c = in_plane_rotation_deg(best.R), s_c = best.s;
     Pose round_best = best;
     for (const double a : {-dpsi, 0.0, dpsi})

@@ -37,21 +37,37 @@ void HandTracker::configure(const HandModel& model, const space::ConfigurationSp
   space_ = &space;
   params_ = params;
   params_.iterations = std::clamp(params_.iterations, 1, 8);
-  threads = std::max(1, threads);
-  arena_ = std::make_unique<tbb::task_arena>(threads);
+  width_ = width;
+  height_ = height;
+  threads_ = std::max(1, threads);
+  arena_ = std::make_unique<tbb::task_arena>(threads_);
   arena_->initialize();
-  likelihood_.configure(model_, width, height, params_.likelihood, threads);
-  filter_.configure(space, model_, params_.filter, &likelihood_, arena_.get());
-  refiner_.configure(model_, &likelihood_, arena_.get(), params_.refine);
-  palm_.configure(model_, width, height, params_.pose);
-  rasterizer_.configure(model_);
+  configure_components();
   usability_raster_.configure((width + kUsabilityScale - 1) / kUsabilityScale,
                               (height + kUsabilityScale - 1) / kUsabilityScale, false);
-  const JointAngles& open = synth::open_posture();
-  finder_.configure(model_, is_left_hand(model_) ? mirrored_joints(open) : open, params_.auto_init);
+  calibration_.reset(model_);
+  calibrated_ = params_.calibrate_frames <= 0;
   initialised_ = false;
   have_good_ = false;
   lost_run_ = 0;
+}
+
+void HandTracker::configure_components() {
+  likelihood_.configure(model_, width_, height_, params_.likelihood, threads_);
+  filter_.configure(*space_, model_, params_.filter, &likelihood_, arena_.get());
+  refiner_.configure(model_, &likelihood_, arena_.get(), params_.refine);
+  palm_.configure(model_, width_, height_, params_.pose);
+  rasterizer_.configure(model_);
+  const JointAngles& open = synth::open_posture();
+  finder_.configure(model_, is_left_hand(model_) ? mirrored_joints(open) : open, params_.auto_init);
+}
+
+void HandTracker::adopt_model(const HandModel& model) {
+  model_ = model;
+  configure_components();
+  joints_ = clamp_to_limits(model_, joints_);
+  filter_.reset(joints_);
+  prev_joints_ = joints_;
 }
 
 void HandTracker::reset(const Pose& pose, const JointAngles& joints) noexcept {
@@ -62,6 +78,7 @@ void HandTracker::reset(const Pose& pose, const JointAngles& joints) noexcept {
   initialised_ = true;
   n_extra_ = 0;
   lost_run_ = 0;
+  have_keypoint_variance_ = false;
 }
 
 void HandTracker::start_searching() noexcept {
@@ -78,7 +95,10 @@ void HandTracker::begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noe
   have_best_ = false;
   filter_status_ = FilterStatus::kOk;
   frame_has_hand_ = maps.silhouette_area >= kMinSilhouettePixels;
+  // With keypoints the network decides whether the frame shows a hand.
+  if (keypoint_use_ == KeypointUse::kFull) frame_has_hand_ = keypoints_->hand;
   likelihood_.prepare_frame(maps);
+  likelihood_.set_keypoints(keypoints_full() ? keypoints_ : nullptr);
   start_pose_ = pose_;
   // Constant-velocity prediction of the articulation too: fingers moving
   // between postures keep moving (the proposal and the refinement start there).
@@ -111,6 +131,26 @@ void HandTracker::pose_step(const kernels::EdgeMaps& maps) noexcept {
     if (it != given_poses_->end() && static_cast<uint64_t>(it->frame) == frame_) {
       pose_ = prediction_ = it->pose;
       pose_ok_ = true;
+      return;
+    }
+  }
+  if (keypoints_full()) {
+    // The palm's keypoints are its point correspondences (section 3.1).
+    KeypointPose kp;
+    if (pose_from_keypoints(model_, *keypoints_, kp) == PoseStatus::kOk) {
+      pose_ = kp.pose;
+      pose_ok_ = true;
+      // The keypoints' own articulation is a start of the refinement (in
+      // place of the previous frame's, which the filter's particles carry).
+      if (pass_ == 0) start_joints_ = joints_from_keypoints(model_, kp, *keypoints_);
+      if (params_.branch_by_likelihood) {
+        other_branch_ = kp.alternative;
+        if (likelihood_.evaluate(other_branch_, joints_, 0).total >
+            likelihood_.evaluate(pose_, joints_, 0).total + params_.branch_margin)
+          std::swap(pose_, other_branch_);
+        have_other_branch_ = true;
+      }
+      prediction_ = pose_;
       return;
     }
   }
@@ -192,8 +232,11 @@ bool HandTracker::resampling_step() noexcept {
       }
       filter_.set_refined(joints_);
     }
-    // The tips are only needed by a pass that follows.
-    if (pass_ + 1 < params_.iterations) {
+    // The tips are only needed by a pass that follows; with keypoints the
+    // pose does not depend on them, so there is no further pass.
+    if (keypoints_full()) {
+      converged = true;
+    } else if (pass_ + 1 < params_.iterations) {
       const double tip_gap = collect_extra_points();
       converged = params_.converged_tip_px >= 0 && tip_gap <= params_.converged_tip_px;
     }
@@ -273,16 +316,32 @@ void HandTracker::finish_frame(FrameResult& out) noexcept {
   out.pose = pose_;
   out.joints = joints_;
   out.keypoints = project_keypoints(model_, pose_, joints_);
+  if (keypoints_full() && params_.fuse_keypoints) fuse_keypoints(out.keypoints);
   const LikelihoodTerms t = final_terms();
   out.log_likelihood = t.total;
   out.score = likelihood_.silhouette_iou(t);
   out.ess = filter_.estimate().ess;
   if (!pose_ok_)
     out.status = TrackStatus::kPoseFailed;
-  else if (filter_status_ != FilterStatus::kOk || out.score < params_.lost_iou)
+  else if (filter_status_ != FilterStatus::kOk || (!keypoints_full() && out.score < params_.lost_iou))
     out.status = TrackStatus::kLost;
   else
     out.status = TrackStatus::kOk;
+}
+
+void HandTracker::fuse_keypoints(std::array<Eigen::Vector2d, kKeypoints>& keypoints) noexcept {
+  const double rate = std::clamp(params_.keypoint_fusion_rate, 0.0, 1.0);
+  const double noise = params_.keypoint_noise_px * params_.keypoint_noise_px;
+  for (int k = 0; k < kKeypoints; ++k) {
+    const auto i = static_cast<size_t>(k);
+    if (!(keypoints_->weight[i] > 0)) continue;
+    const Eigen::Vector2d residual = keypoints_->uv[i] - keypoints[i];
+    double& v = keypoint_variance_[i];
+    v = have_keypoint_variance_ ? (1 - rate) * v + rate * residual.squaredNorm() : residual.squaredNorm();
+    const double gain = v + noise > 0 ? v / (v + noise) : 1.0;
+    keypoints[i] += gain * residual;
+  }
+  have_keypoint_variance_ = true;
 }
 
 void HandTracker::hold_frame(uint64_t frame, TrackStatus status, FrameResult& out) noexcept {
@@ -342,8 +401,20 @@ TrackStatus HandTracker::search(const kernels::EdgeMaps& maps, uint64_t frame, F
   return out.status;
 }
 
+bool HandTracker::start_from_keypoints() noexcept {
+  KeypointPose kp;
+  if (pose_from_keypoints(model_, *keypoints_, kp) != PoseStatus::kOk) return false;
+  reset(kp.pose, joints_from_keypoints(model_, kp, *keypoints_));
+  return true;
+}
+
 bool HandTracker::start_frame(const kernels::EdgeMaps& maps, uint64_t frame, FrameResult& out) noexcept {
-  if (!initialised_) {
+  if (!initialised_ && keypoint_use_ != KeypointUse::kOff) {
+    if (!keypoints_->hand || !start_from_keypoints()) {
+      hold_frame(frame, TrackStatus::kNoHand, out);
+      return false;
+    }
+  } else if (!initialised_) {
     search(maps, frame, out);
     return false;
   }
@@ -353,6 +424,13 @@ bool HandTracker::start_frame(const kernels::EdgeMaps& maps, uint64_t frame, Fra
 
 void HandTracker::end_frame(FrameResult& out) noexcept {
   finish_frame(out);
+  if (!calibrated_ && keypoints_full() && out.status == TrackStatus::kOk && calibration_.add(*keypoints_) &&
+      calibration_.frames() >= params_.calibrate_frames) {
+    calibrated_ = true;
+    // Allocates once; an allocation failure here ends the process (noexcept),
+    // as one in configure() would end the start-up.
+    adopt_model(calibration_.fit());
+  }
   if (out.status == TrackStatus::kOk) {
     lost_run_ = 0;
     last_good_pose_ = out.pose;

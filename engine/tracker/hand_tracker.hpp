@@ -24,6 +24,7 @@
 
 #include <tbb/task_arena.h>
 
+#include "engine/calibration/keypoint_calibration.hpp"
 #include "engine/filter/articulation_filter.hpp"
 #include "engine/filter/hand_likelihood.hpp"
 #include "engine/filter/joint_refiner.hpp"
@@ -31,6 +32,7 @@
 #include "engine/pose/palm_pose_estimator.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/auto_init.hpp"
+#include "engine/tracker/keypoint_fit.hpp"
 #include "kernels/edges/edge_maps.hpp"
 
 namespace handcap {
@@ -75,6 +77,24 @@ struct TrackerParams {
   bool branch_by_refinement = true;
   double branch_refine_min_deg = 5.0;
   int branch_refined_starts = 1;  // refined starts of the other branch's refinement (JointRefineParams::refined_starts)
+  // With keypoints (set_keypoints, kFull): after this many frames whose
+  // keypoints are all confident, the model is fitted to the user's hand
+  // (engine/calibration/keypoint_calibration.hpp) and tracking goes on with
+  // it. 0 (the default): the configured model throughout
+  // (docs/keypoints.md, "Measured", gives the reason).
+  int calibrate_frames = 0;
+  // With keypoints (kFull), the keypoints written out are the posterior of
+  // two estimates of each point: the model's projection and the network's
+  // observation, weighted by their variances, k = m + g (o - m) with
+  // g = v / (v + sigma_o^2). v is the model's own disagreement with the
+  // observations, a running mean of |o - m|^2 (weight
+  // keypoint_fusion_rate per frame): where the cardboard model follows the
+  // hand, the output keeps the model's steadiness; where it cannot (a thumb
+  // the model's kinematics do not reach), the observation. sigma_o is the
+  // network's noise (px). fuse_keypoints false: the model's projection alone.
+  bool fuse_keypoints = true;
+  double keypoint_noise_px = 3.0;
+  double keypoint_fusion_rate = 0.2;
 };
 
 enum class TrackStatus : uint8_t {
@@ -92,7 +112,7 @@ struct FrameResult {
   uint64_t frame = 0;
   Pose pose;
   JointAngles joints{};
-  std::array<Eigen::Vector2d, kKeypoints> keypoints{};
+  std::array<Eigen::Vector2d, kKeypoints> keypoints = zero_vectors<Eigen::Vector2d, kKeypoints>();
   double score = 0.0;          // silhouette IoU of the estimate, in [0, 1]
   double log_likelihood = 0.0; // of the final estimate (eq. 8)
   double ess = 0.0;            // effective sample size of the last weighting
@@ -135,6 +155,18 @@ class HandTracker {
   // A frame that could not be processed: the estimate is held.
   void hold_frame(uint64_t frame, TrackStatus status, FrameResult& out) noexcept;
 
+  // Learned keypoints of the next frame (engine/filter/keypoint_observation.hpp),
+  // borrowed until that frame's end_frame()/track() returns; null: none.
+  // kFull: a frame whose observation says "no hand" is kNoHand; otherwise the
+  // palm pose comes from the keypoints (factorization + Appendix), the
+  // likelihood gains the keypoint term, and an uninitialised or lost tracker
+  // starts again from them in the same frame. kInit: only the start and the
+  // restart come from them; tracking uses the image terms alone.
+  void set_keypoints(const KeypointObservation* kp, KeypointUse use) noexcept {
+    keypoints_ = kp;
+    keypoint_use_ = kp ? use : KeypointUse::kOff;
+  }
+
   // Global poses given from outside (e.g. a marker system, or ground truth to
   // evaluate the articulation alone, issue 5): the pose step then uses the
   // record of the current frame instead of the palm ICP. Borrowed; null: off.
@@ -148,6 +180,11 @@ class HandTracker {
   tbb::task_arena& arena() noexcept { return *arena_; }
 
  private:
+  // Sizes every component for model_ (configure(); adopt_model()).
+  void configure_components();
+  // Tracking goes on with `model` (a calibration of the user's hand): the
+  // components are configured again (allocates, once), pose and joints kept.
+  void adopt_model(const HandModel& model);
   void begin_frame(const kernels::EdgeMaps& maps, uint64_t frame) noexcept;  // prepare + predict
   void finish_frame(FrameResult& out) noexcept;
   // The fingertips of the current estimate found again in the frame, as
@@ -172,6 +209,9 @@ class HandTracker {
 
   HandModel model_;
   const space::ConfigurationSpace* space_ = nullptr;
+  int width_ = 0, height_ = 0, threads_ = 1;
+  calibration::KeypointCalibration calibration_;
+  bool calibrated_ = false;
   TrackerParams params_;
   std::unique_ptr<tbb::task_arena> arena_;
   HandLikelihood likelihood_;
@@ -210,6 +250,18 @@ class HandTracker {
   Pose last_good_pose_;
   JointAngles last_good_joints_{};
   const std::vector<PoseRecord>* given_poses_ = nullptr;
+  const KeypointObservation* keypoints_ = nullptr;
+  std::array<double, kKeypoints> keypoint_variance_{};  // px^2, see TrackerParams::fuse_keypoints
+  bool have_keypoint_variance_ = false;
+  KeypointUse keypoint_use_ = KeypointUse::kOff;
+  bool keypoints_full() const noexcept {
+    return keypoint_use_ == KeypointUse::kFull && keypoints_ != nullptr && keypoints_->hand;
+  }
+  // The model's projected keypoints combined with the observed ones
+  // (TrackerParams::fuse_keypoints).
+  void fuse_keypoints(std::array<Eigen::Vector2d, kKeypoints>& keypoints) noexcept;
+  // Starts from the frame's keypoints (keypoint_fit.hpp); false when they give no pose.
+  bool start_from_keypoints() noexcept;
 };
 
 }  // namespace handcap

@@ -1,5 +1,6 @@
 #include "engine/tracker/result_writer.hpp"
 
+#include <cmath>
 #include <cstring>
 
 #include <opencv2/imgproc.hpp>
@@ -11,22 +12,31 @@
 namespace handcap {
 
 ResultWriter::ResultWriter() = default;
-ResultWriter::~ResultWriter() { close(); }
+ResultWriter::~ResultWriter() { abandon(); }
 
 void ResultWriter::open(const std::string& csv_path, const std::string& overlay_path, const HandModel& model,
-                        int width, int height, double fps) {
+                        int width, int height, double fps, platform::OutputFile::Mode csv_mode) {
   PoseCsvWriter::Columns cols;
   cols.keypoints = cols.score = cols.status = cols.latency = true;
-  csv_.open(csv_path, cols);
   model_ = model;
   ok_ = true;
-  overlay_failed_ = false;
+  overlay_failed_ = rename_failed_ = false;
+  overlay_frames_ = 0;
   overlay_path_ = overlay_path;
   record_.status.reserve(32);
+  if (csv_path == "-") {
+    csv_.open(csv_path, cols);
+    csv_.set_flush_each_row(true);
+  } else {
+    csv_file_.prepare(csv_path, csv_mode);
+    csv_.open(csv_file_.write_path(), cols, csv_path);
+    csv_.set_flush_each_row(csv_file_.in_place());
+  }
   if (!overlay_path.empty()) {
+    overlay_file_.prepare(overlay_path, platform::OutputFile::Mode::kReplace);
     video_ = platform::video::make_video_writer();
     std::string error;
-    if (!video_->open(overlay_path, fps > 0 ? fps : 30.0, width, height, error))
+    if (!video_->open(overlay_file_.write_path(), fps > 0 ? fps : 30.0, width, height, error))
       throw OutputError(overlay_path + ": cannot open the overlay video for writing (" + error + ")");
     overlay_bgr_.create(height, width, CV_8UC3);
   }
@@ -92,7 +102,9 @@ bool ResultWriter::write(const FrameResult& r, const kernels::GreyView* image, d
   record_.joints = r.joints;
   record_.score = r.score;
   record_.status.assign(status_text(r.status));
-  if (!csv_.write(record_, &r.keypoints, latency_ms)) ok_ = false;
+  // Keypoints only where this frame was tracked (formats.md section 3).
+  const bool tracked = r.status == TrackStatus::kOk;
+  if (!csv_.write(record_, tracked ? &r.keypoints : nullptr, latency_ms)) ok_ = false;
   if (udp_.is_open()) {
     const std::string_view text = format_json(r, latency_ms);
     if (!text.empty()) udp_.send(text);  // an overflowed line (cannot happen at 8 kB) is simply not sent
@@ -106,9 +118,19 @@ bool ResultWriter::write(const FrameResult& r, const kernels::GreyView* image, d
       const cv::Scalar colour = r.status == TrackStatus::kOk ? cv::Scalar(40, 220, 40) : cv::Scalar(40, 40, 230);
       if (r.status != TrackStatus::kSearching && r.status != TrackStatus::kNoHand)
         draw_model_overlay(overlay_bgr_, model_, r.pose, r.joints, colour, 1);
+      if (tracked)
+        for (const Eigen::Vector2d& k : r.keypoints)
+          if (k.allFinite() && std::abs(k.x()) < 1e6 && std::abs(k.y()) < 1e6)
+            cv::circle(overlay_bgr_, cv::Point(static_cast<int>(std::lround(k.x())), static_cast<int>(std::lround(k.y()))),
+                       2, cv::Scalar(0, 200, 255), cv::FILLED);
+      // Every frame says what it is (ok, lost, no_hand, searching, ...).
+      cv::putText(overlay_bgr_, status_text(r.status), cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.6, colour, 1,
+                  cv::LINE_AA);
       if (!video_->write_bgr(overlay_bgr_.data, static_cast<std::ptrdiff_t>(overlay_bgr_.step[0]))) {
         ok_ = false;
         overlay_failed_ = true;
+      } else {
+        ++overlay_frames_;
       }
     } catch (...) {
       ok_ = false;
@@ -124,11 +146,12 @@ std::string ResultWriter::error_message() const {
     const int e = csv_.error_number();
     return name + ": write failed" + (e != 0 ? std::string(": ") + std::strerror(e) : std::string());
   }
-  if (overlay_failed_) return overlay_path_ + ": writing the overlay video failed";
+  if (overlay_failed_) return overlay_path_ + ": writing the overlay video failed (the file is incomplete)";
+  if (rename_failed_) return rename_target_ + ": cannot rename the finished output onto it: " + std::strerror(rename_errno_);
   return csv_.path() + ": write failed";
 }
 
-bool ResultWriter::close() noexcept {
+bool ResultWriter::close_outputs() noexcept {
   udp_.close();
   if (video_) {
     if (!video_->close()) {
@@ -136,9 +159,51 @@ bool ResultWriter::close() noexcept {
       overlay_failed_ = true;
     }
     video_.reset();
+    // Encoders report few write errors (a full disk leaves an MP4 without its
+    // index): the finished file must open again and hold every frame.
+    if (ok_ && overlay_frames_ > 0) {
+      try {
+        auto reader = platform::video::make_video_reader();
+        platform::video::VideoInfo info;
+        std::string error;
+        const bool readable = reader->open(overlay_file_.write_path(), info, error) &&
+                              (info.frame_count < 0 || info.frame_count >= overlay_frames_);
+        reader->close();
+        if (!readable) {
+          ok_ = false;
+          overlay_failed_ = true;
+        }
+      } catch (...) {
+        ok_ = false;
+        overlay_failed_ = true;
+      }
+    }
   }
   if (!csv_.close()) ok_ = false;
   return ok_;
+}
+
+bool ResultWriter::close() noexcept {
+  if (!close_outputs()) {
+    abandon();
+    return false;
+  }
+  for (platform::OutputFile* f : {&csv_file_, &overlay_file_}) {
+    const std::string target = f->target();
+    if (!f->commit() && !rename_failed_) {
+      ok_ = false;
+      rename_failed_ = true;
+      rename_errno_ = f->error_number();
+      rename_target_ = target;
+    }
+  }
+  return ok_;
+}
+
+void ResultWriter::abandon() noexcept {
+  close_outputs();
+  csv_file_.discard();
+  overlay_file_.discard();
 }
 
 }  // namespace handcap

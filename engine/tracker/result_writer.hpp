@@ -14,6 +14,7 @@
 #include "engine/io/pose_csv.hpp"
 #include "engine/tracker/hand_tracker.hpp"
 #include "kernels/image/grey_image.hpp"
+#include "platform/files/output_file.hpp"
 #include "platform/net/udp_sink.hpp"
 #include "platform/video/video_plugin_api.hpp"
 
@@ -25,8 +26,12 @@ class ResultWriter {
   ~ResultWriter();
   // Opens the outputs (throws OutputError; DeviceError when an overlay is
   // asked for and the video plug-in is missing). `overlay` empty: no video.
+  // File outputs are written under temporary names and renamed onto their
+  // targets by close() (platform::OutputFile); `csv_mode` kInPlace writes the
+  // CSV itself, row by row, for a program that follows it. The CSV on
+  // stdout ("-") is flushed row by row.
   void open(const std::string& csv_path, const std::string& overlay_path, const HandModel& model, int width,
-            int height, double fps);
+            int height, double fps, platform::OutputFile::Mode csv_mode = platform::OutputFile::Mode::kReplace);
   // Also sends every row as one JSON line (one datagram) to `target`
   // ("HOST:PORT", "[V6]:PORT" or "PORT" for loopback). After open(); throws
   // OutputError. The object mirrors the CSV row: frame, status, pose {tx, ty,
@@ -42,7 +47,13 @@ class ResultWriter {
   // The JSON line of one row, as add_udp() sends it (exposed for tests).
   std::string_view format_json(const FrameResult& result, double latency_ms) noexcept;
   bool flush() noexcept { return csv_.flush() && ok_; }
+  // Finishes every output and, when all were written whole (the overlay is
+  // read back to check that it opens), renames them onto their targets;
+  // otherwise removes them, leaving the old targets whole. False on failure.
   bool close() noexcept;
+  // Removes the outputs unfinished (the destructor's path when close() was
+  // not called: a run that ended by an exception).
+  void abandon() noexcept;
   const std::string& csv_path() const noexcept { return csv_.path(); }
   // One line naming the output that failed and why ("est.csv: write failed: No
   // space left on device"), for the app boundary.
@@ -52,13 +63,20 @@ class ResultWriter {
   const std::string& udp_peer() const noexcept { return udp_.peer(); }
 
  private:
+  bool close_outputs() noexcept;
+
   PoseCsvWriter csv_;
+  platform::OutputFile csv_file_, overlay_file_;
+  long long overlay_frames_ = 0;
   PoseRecord record_;
   std::unique_ptr<platform::video::VideoWriter> video_;  // created by the plug-in, owned here
   cv::Mat overlay_bgr_;  // the frame drawn for the overlay, sized in open()
   HandModel model_;
   std::string overlay_path_;
   bool overlay_failed_ = false;
+  bool rename_failed_ = false;
+  int rename_errno_ = 0;
+  std::string rename_target_;
   platform::UdpSink udp_;
   platform::JsonLine line_{8192};  // one frame's JSON, formatted in place (about 1.6 kB)
   bool ok_ = true;

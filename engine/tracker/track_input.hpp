@@ -23,13 +23,24 @@ struct TrackInput {
   HandModel model;
   std::optional<PoseRecord> init;        // empty: automatic initialisation
   std::string truth_path;                // sequence's ground truth, if any
+  // The files read (empty: none): outputs must not overwrite them.
+  std::string sequence_path, hand_path, init_path;
 };
+
+// Frame sides the tracker works on (its edge maps, rasters and search
+// windows); frames outside [kMinFrameSide, kMaxFrameSide] are an input error.
+inline constexpr int kMinFrameSide = 16;
+inline constexpr int kMaxFrameSide = 8192;
 
 // `input`: a sequence folder (or its sequence.json) or a source spec.
 // `hand_path` / `init_path` override the sequence's (empty: the sequence's, or
 // the built-in model / automatic initialisation; "auto" forces automatic
-// initialisation). Configures the source. Throws InputError / DeviceError.
+// initialisation). Configures the source; checks the frame size (kMinFrameSide,
+// kMaxFrameSide, options.max_frame_pixels) and the initial pose
+// (check_pose_in_view, engine/io/pose_csv.hpp). `colour_without_init`: the
+// source delivers RGB (FrameLayout::kRgb8) when no initial state is found,
+// else options.layout. Throws InputError / DeviceError.
 TrackInput open_track_input(const std::string& input, const std::string& hand_path, const std::string& init_path,
-                            const platform::SourceOptions& options = {});
+                            const platform::SourceOptions& options = {}, bool colour_without_init = false);
 
 }  // namespace handcap

@@ -5,6 +5,7 @@
 
 #include "platform/clock/monotonic_clock.hpp"
 #include "platform/errors.hpp"
+#include "platform/image/image_codecs.hpp"
 
 namespace handcap {
 
@@ -13,6 +14,23 @@ kernels::EdgeParams edge_params_for(const TrackOptions& options) {
   // Only the nearest-edge ICP reads the distance transform.
   p.distance_transform = options.params.pose.icp.matching == EdgeMatching::kNearestEdge;
   return p;
+}
+
+void KeypointFrontEnd::configure(int width, int height, const LandmarkerParams& params) {
+  width_ = width;
+  height_ = height;
+  landmarker_.configure(width, height, params);
+}
+
+void KeypointFrontEnd::process(const uint8_t* rgb, uint8_t* grey, KeypointObservation& out) noexcept {
+  platform::image::rgb_to_grey(rgb, width_, height_, grey);
+  status_ = landmarker_.process({rgb, width_, height_, static_cast<std::ptrdiff_t>(width_) * 3}, landmarks_);
+  to_observation(status_, landmarks_, out);
+}
+
+void require_colour_for_keypoints(const TrackOptions& options, const platform::SourceInfo& info) {
+  if (options.keypoints != KeypointUse::kOff && info.layout != platform::FrameLayout::kRgb8)
+    throw InputError("learned keypoints need colour frames: configure the source with FrameLayout::kRgb8");
 }
 
 TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& space, const TrackOptions& options,
@@ -24,6 +42,12 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
   extractor.prepare(maps);
   kernels::GreyImage frame;
   frame.allocate(w, h);
+  require_colour_for_keypoints(options, in.info);
+  const bool keypoints = options.keypoints != KeypointUse::kOff;
+  std::vector<uint8_t> colour(keypoints ? in.info.frame_bytes() : 0);
+  KeypointFrontEnd front;
+  if (keypoints) front.configure(w, h, options.landmarker);
+  KeypointObservation observation;
   HandTracker tracker;
   tracker.configure(in.model, space, w, h, options.params, options.threads);
   tracker.set_given_poses(options.given_poses);
@@ -44,7 +68,7 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
       sum.interrupted = true;
       break;
     }
-    const platform::FrameStatus st = in.source->read(frame.data(), meta);
+    const platform::FrameStatus st = in.source->read(keypoints ? colour.data() : frame.data(), meta);
     if (st == platform::FrameStatus::kEndOfStream) break;
     if (st == platform::FrameStatus::kDeviceLost) {
       sum.device_lost = true;
@@ -61,11 +85,15 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
     const int64_t start = platform::steady_now_ns();
     last_frame_ns = start;
     if (st == platform::FrameStatus::kBadFrame) {
-      tracker.hold_frame(static_cast<uint64_t>(meta.index), TrackStatus::kBadFrame, result);
+      tracker.hold_frame(static_cast<uint64_t>(meta.index + options.first_index), TrackStatus::kBadFrame, result);
       ++sum.bad;
     } else {
+      if (keypoints) {
+        front.process(colour.data(), frame.data(), observation);
+        tracker.set_keypoints(&observation, options.keypoints);
+      }
       extractor.process(frame.view(), maps);
-      tracker.track(maps, static_cast<uint64_t>(meta.index), result);
+      tracker.track(maps, static_cast<uint64_t>(meta.index + options.first_index), result);
     }
     const double ms = (platform::steady_now_ns() - start) * 1e-6;
     total_ms += ms;

@@ -6,6 +6,7 @@
 
 #include <functional>
 
+#include "engine/keypoints/hand_landmarker.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/hand_tracker.hpp"
 #include "engine/tracker/result_writer.hpp"
@@ -42,10 +43,38 @@ struct TrackOptions {
   // meanwhile). 0: wait for frames until stopped.
   int stall_timeout_ms = 10000;
   std::function<void(long long done, long long total)> progress;
+  // Learned keypoints (HandTracker::set_keypoints): anything but kOff runs
+  // the hand networks on every frame and needs a source configured for
+  // colour (platform::FrameLayout::kRgb8).
+  KeypointUse keypoints = KeypointUse::kOff;
+  LandmarkerParams landmarker;
+  // Added to every frame index written (a folder of stills run one image at
+  // a time: the image's index in the folder). Sequential runs only.
+  long long first_index = 0;
+};
+
+// The learned front end of one frame: the colour frame's grey plane for the
+// edge stage and the network's keypoints for the tracker. Sized in
+// configure(); process() allocates nothing.
+class KeypointFrontEnd {
+ public:
+  void configure(int width, int height, const LandmarkerParams& params);
+  void process(const uint8_t* rgb, uint8_t* grey, KeypointObservation& out) noexcept;
+  const HandLandmarks& landmarks() const noexcept { return landmarks_; }
+  LandmarkerStatus status() const noexcept { return status_; }
+
+ private:
+  int width_ = 0, height_ = 0;
+  HandLandmarker landmarker_;
+  HandLandmarks landmarks_;
+  LandmarkerStatus status_ = LandmarkerStatus::kNoHand;
 };
 
 // The edge stage's settings for a tracker configuration.
 kernels::EdgeParams edge_params_for(const TrackOptions& options);
+
+// Throws InputError when options ask for keypoints and `info` is not colour.
+void require_colour_for_keypoints(const TrackOptions& options, const platform::SourceInfo& info);
 
 // Runs `input` to its end through `writer`. `input.init` must be set (or the
 // automatic initialisation takes over, engine/tracker/auto_init.hpp).

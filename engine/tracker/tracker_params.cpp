@@ -120,6 +120,21 @@ const std::vector<Entry>& entries() {
        [](TrackerParams& p) -> double& { return p.joint_velocity; }, {}, {}},
       {"lost_iou", "silhouette IoU below which a frame is lost", 0, 1, [](TrackerParams& p) -> double& { return p.lost_iou; },
        {}, {}},
+      field("keypoint_weight", "learned keypoints: nats per keypoint of the Cauchy term (0: off)", 0, 1e4,
+            &TrackerParams::likelihood, &LikelihoodParams::keypoint_weight),
+      field("keypoint_sigma", "learned keypoints: Cauchy scale of the keypoint term, px", 0.1, 1000,
+            &TrackerParams::likelihood, &LikelihoodParams::keypoint_sigma_px),
+      {"calibrate_frames", "learned keypoints: confident frames before the model is fitted to the user (0: never)", 0,
+       calibration::KeypointCalibration::kCapacity, {},
+       [](TrackerParams& p, double v) { p.calibrate_frames = static_cast<int>(v); },
+       [](const TrackerParams& p) { return static_cast<double>(p.calibrate_frames); }},
+      {"fuse_keypoints", "learned keypoints: 1 writes the model's keypoints fused with the observed ones, 0 the model's", 0,
+       1, {}, [](TrackerParams& p, double v) { p.fuse_keypoints = v != 0; },
+       [](const TrackerParams& p) { return p.fuse_keypoints ? 1.0 : 0.0; }},
+      {"keypoint_noise", "learned keypoints: the network's noise in the fusion, px", 0.01, 1000,
+       [](TrackerParams& p) -> double& { return p.keypoint_noise_px; }, {}, {}},
+      {"keypoint_fusion_rate", "learned keypoints: weight of a frame in the model's running disagreement", 0.001, 1,
+       [](TrackerParams& p) -> double& { return p.keypoint_fusion_rate; }, {}, {}},
   };
   return e;
 }

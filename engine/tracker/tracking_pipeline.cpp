@@ -24,6 +24,8 @@ using pipeline::StageStatus;
 // sized once in configure.
 struct TrackerFrame {
   kernels::GreyImage grey;
+  std::vector<uint8_t> colour;      // the captured frame when keypoints run (RGB), else empty
+  KeypointObservation keypoints;
   kernels::EdgeMaps edges;
   platform::FrameMeta meta;
   platform::FrameStatus capture = platform::FrameStatus::kOk;
@@ -35,6 +37,8 @@ struct TrackerFrame {
 struct TrackerContext {
   HandTracker tracker;
   kernels::EdgeParams edge_params;
+  KeypointUse keypoints = KeypointUse::kOff;
+  LandmarkerParams landmarker;
   int width = 0, height = 0;
   std::atomic<long long> frames{0}, ok{0}, lost{0}, no_hand{0}, bad{0}, searching{0}, pose_failed{0};
   std::atomic<bool> output_ok{true};
@@ -55,7 +59,8 @@ class CaptureSource final : public pipeline::Source<TrackerFrame> {
   CaptureStatus capture(pipeline::CaptureFrame<TrackerFrame>& f) noexcept override {
     for (;;) {
       if (interrupted_.load(std::memory_order_relaxed)) return CaptureStatus::kEndOfStream;
-      const platform::FrameStatus st = source_.read(f.payload.grey.data(), f.payload.meta);
+      uint8_t* dst = f.payload.colour.empty() ? f.payload.grey.data() : f.payload.colour.data();
+      const platform::FrameStatus st = source_.read(dst, f.payload.meta);
       switch (st) {
         case platform::FrameStatus::kOk:
         case platform::FrameStatus::kBadFrame:
@@ -89,6 +94,28 @@ class CaptureSource final : public pipeline::Source<TrackerFrame> {
   std::atomic<bool> interrupted_{false};
 };
 
+// The learned front end (KeypointFrontEnd): grey plane and keypoints. Its
+// landmarker follows the hand from frame to frame, which the stage's one
+// thread and the frames' order allow.
+class KeypointStage final : public pipeline::Stage<TrackerFrame> {
+ public:
+  explicit KeypointStage(TrackerContext& ctx) : ctx_(ctx) {}
+  std::string_view name() const noexcept override { return "keypoints"; }
+  void configure(pipeline::StageSetup<TrackerFrame>&) override {
+    front_.configure(ctx_.width, ctx_.height, ctx_.landmarker);
+  }
+  StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
+    TrackerFrame& t = f.payload;
+    t.keypoints.hand = false;
+    if (t.capture == platform::FrameStatus::kOk) front_.process(t.colour.data(), t.grey.data(), t.keypoints);
+    return StageStatus::kOk;
+  }
+
+ private:
+  TrackerContext& ctx_;
+  KeypointFrontEnd front_;
+};
+
 class EdgeStage final : public pipeline::Stage<TrackerFrame> {
  public:
   explicit EdgeStage(TrackerContext& ctx) : ctx_(ctx) {}
@@ -119,6 +146,7 @@ class PoseStage final : public pipeline::Stage<TrackerFrame> {
         ctx_.tracker.hold_frame(index, TrackStatus::kBadFrame, t.result);
         t.passes = false;
       } else {
+        if (ctx_.keypoints != KeypointUse::kOff) ctx_.tracker.set_keypoints(&t.keypoints, ctx_.keypoints);
         t.passes = ctx_.tracker.start_frame(t.edges, index, t.result);
       }
     }
@@ -234,6 +262,9 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   ctx->width = info.width;
   ctx->height = info.height;
   ctx->edge_params = edge_params_for(options);
+  require_colour_for_keypoints(options, info);
+  ctx->keypoints = options.keypoints;
+  ctx->landmarker = options.landmarker;
   ctx->tracker.configure(model, space, info.width, info.height, options.params, options.threads);
   ctx->tracker.set_given_poses(options.given_poses);
   if (init)
@@ -246,6 +277,7 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   };
   pipeline::Pipeline<TrackerFrame> p;
   p.set_source(std::make_unique<CaptureSource>(source, *ctx, options.stall_timeout_ms));
+  if (options.keypoints != KeypointUse::kOff) p.add_stage(std::make_unique<KeypointStage>(*ctx));
   p.add_stage(std::make_unique<EdgeStage>(*ctx));
   const int pose = p.add_stage(std::make_unique<PoseStage>(*ctx));
   p.add_stage(std::make_unique<WeightingStage>(*ctx));
@@ -267,7 +299,11 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
     if (w.applied < w.workers)
       spdlog::warn("pipeline: {} of {} TBB worker threads could not be pinned", w.workers - w.applied, w.workers);
   }
-  p.configure(cfg, [&](TrackerFrame& f) { f.grey.allocate(info.width, info.height); });
+  const bool colour = options.keypoints != KeypointUse::kOff;
+  p.configure(cfg, [&](TrackerFrame& f) {
+    f.grey.allocate(info.width, info.height);
+    if (colour) f.colour.assign(info.frame_bytes(), 0);
+  });
 
   const auto t0 = std::chrono::steady_clock::now();
   source.start();

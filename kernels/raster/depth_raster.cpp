@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "kernels/raster/raster_index.hpp"
+
 namespace handcap::kernels {
 
 namespace {
@@ -42,8 +44,9 @@ void DepthRaster::draw(const RasterPolygon& p) noexcept {
     ymax = std::max(ymax, p.y[i]);
   }
   if (!(ymin == ymin) || !(ymax == ymax)) return;  // NaN vertices: nothing to draw
-  const int row0 = std::max(0, static_cast<int>(std::ceil(ymin)));
-  const int row1 = std::min(height_ - 1, static_cast<int>(std::ceil(ymax)) - 1);
+  const float hmax = static_cast<float>(height_), wmax = static_cast<float>(width_);
+  const int row0 = ceil_clamped(ymin, hmax);
+  const int row1 = ceil_clamped(ymax, hmax) - 1;
   const bool with_values = !values_.empty();
   float* xs = crossings_.data();
   for (int y = row0; y <= row1; ++y) {
@@ -59,8 +62,8 @@ void DepthRaster::draw(const RasterPolygon& p) noexcept {
     std::sort(xs, xs + m);  // m is small (2 for convex polygons)
     const size_t row = static_cast<size_t>(y) * width_;
     for (int k = 0; k + 1 < m; k += 2) {
-      const int xa = std::max(0, static_cast<int>(std::ceil(xs[k])));
-      const int xb = std::min(width_ - 1, static_cast<int>(std::ceil(xs[k + 1])) - 1);
+      const int xa = ceil_clamped(xs[k], wmax);
+      const int xb = ceil_clamped(xs[k + 1], wmax) - 1;
       if (xa > xb) continue;
       float z = p.za * static_cast<float>(xa) + p.zb * fy + p.zc;
       for (int x = xa; x <= xb; ++x, z += p.za) {

@@ -5,20 +5,11 @@
 #include <cstdint>
 #include <cstring>
 
+#include "kernels/raster/raster_index.hpp"
+
 namespace handcap::kernels {
 
 namespace {
-
-// (int) clamp(ceil(x), 0, hi) for hi a whole number below 2^24, without
-// ceil (a dozen instructions on the baseline x86-64, which has no roundss):
-// clamping first does not change the result (ceil is monotone and keeps
-// whole numbers), and on [0, hi] truncation is floor, exact in float. A NaN
-// (only from vertices beyond 1e38) gives 0 instead of an undefined cast.
-inline int ceil_in_range(float x, float hi) noexcept {
-  const float v = x > 0.f ? (x < hi ? x : hi) : 0.f;
-  const int t = static_cast<int>(v);
-  return t + (static_cast<float>(t) < v ? 1 : 0);
-}
 
 // p[0..n) = v, exactly memset(p, v, n), without a library call for the
 // short spans of finger patches (a call per row was 4 % of the tracker's
@@ -229,8 +220,9 @@ void LabelRaster::fill_reference(const float* px, const float* py, int n, uint8_
     ymax = std::max(ymax, py[i]);
   }
   if (!(ymin == ymin) || !(ymax == ymax)) return;
-  const int row0 = std::max(0, static_cast<int>(std::ceil(ymin)));
-  const int row1 = std::min(height_ - 1, static_cast<int>(std::ceil(ymax)) - 1);
+  const float hmax = static_cast<float>(height_), wmax = static_cast<float>(width_);
+  const int row0 = ceil_clamped(ymin, hmax);
+  const int row1 = ceil_clamped(ymax, hmax) - 1;
   float* xs = crossings_.data();
   for (int y = row0; y <= row1; ++y) {
     const float fy = static_cast<float>(y);
@@ -246,8 +238,8 @@ void LabelRaster::fill_reference(const float* px, const float* py, int n, uint8_
     }
     uint8_t* row = labels_.data() + static_cast<std::size_t>(y) * width_;
     for (int k = 0; k + 1 < m; k += 2) {
-      const int xa = std::max(0, static_cast<int>(std::ceil(xs[k])));
-      const int xb = std::min(width_ - 1, static_cast<int>(std::ceil(xs[k + 1])) - 1);
+      const int xa = ceil_clamped(xs[k], wmax);
+      const int xb = ceil_clamped(xs[k + 1], wmax) - 1;
       if (xa > xb) continue;
       std::memset(row + xa, label, static_cast<std::size_t>(xb - xa + 1));
       extend_row(y, xa, xb);

@@ -44,20 +44,34 @@ struct JpegErrorManager {
 
 void install_jpeg_error_handlers(JpegErrorManager& err) noexcept;
 
-// A destination the decoders can write: non-null, positive size, stride >= width.
+// A destination the decoders can write: non-null, positive size, 1 or 3
+// channels, stride >= channels * width.
 inline bool valid_target(const GreyTarget& t) noexcept {
-  return t.data != nullptr && t.width > 0 && t.height > 0 && t.stride >= t.width;
+  return t.data != nullptr && t.width > 0 && t.height > 0 && (t.channels == 1 || t.channels == 3) &&
+         t.stride >= static_cast<std::ptrdiff_t>(t.channels) * t.width;
 }
+inline bool rgb_target(const GreyTarget& t) noexcept { return t.channels == 3; }
 inline uint8_t* target_row(const GreyTarget& t, int y) noexcept { return t.data + static_cast<std::ptrdiff_t>(y) * t.stride; }
 
-// Row layouts the decoders turn into grey (libpng, libjpeg and BMP hand out
-// different channel orders).
-enum class RowLayout : uint8_t { kGreyAlpha, kRgb, kRgba, kBgr, kBgrx, kInvertedCmyk };
+// Row layouts the decoders turn into grey or RGB (libpng, libjpeg and BMP hand
+// out different channel orders).
+enum class RowLayout : uint8_t { kGrey, kGreyAlpha, kRgb, kRgba, kBgr, kBgrx, kInvertedCmyk };
 
 // One row of `width` pixels in `layout` to grey with grey_of() (alpha and the
 // fourth BMP byte ignored). Inverted CMYK (Adobe's JPEG convention, 255 = no
 // ink) becomes RGB as R = K - (255 - C) K / 256, as OpenCV's JPEG decoder did.
 void row_to_grey(const uint8_t* in, RowLayout layout, int width, uint8_t* out) noexcept;
+// The same row to packed RGB (3 * width bytes): grey replicated, alpha and the
+// fourth BMP byte dropped, BGR swapped (cvtColor), inverted CMYK as above.
+void row_to_rgb(const uint8_t* in, RowLayout layout, int width, uint8_t* out) noexcept;
+// Writes one decoded row to the target's row y in its layout (grey or RGB).
+inline void row_to_target(const uint8_t* in, RowLayout layout, const GreyTarget& t, int y) noexcept {
+  uint8_t* out = target_row(t, y);
+  if (rgb_target(t))
+    row_to_rgb(in, layout, t.width, out);
+  else
+    row_to_grey(in, layout, t.width, out);
+}
 
 inline constexpr CodecResult kBadTarget{CodecStatus::kBadArgument, "destination buffer is null or too small"};
 inline constexpr CodecResult kNoMemory{CodecStatus::kOutOfMemory, "out of memory for the decoder's scratch buffers"};

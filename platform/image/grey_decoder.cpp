@@ -6,7 +6,12 @@
 #include <cstring>
 #include <new>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "platform/image/codec_state.hpp"
+
+#include <jerror.h>
 
 namespace handcap::platform::image {
 
@@ -46,11 +51,13 @@ namespace {
   std::longjmp(err->jump, 1);
 }
 
-// Warnings (corrupt entropy data the decoder filled in, extraneous bytes) are
-// counted by libjpeg in num_warnings and not printed: a frame source reports
-// through its status, never on stderr.
+// Warnings are not printed: a frame source reports through its status, never
+// on stderr. num_warnings counts those about corrupt entropy-coded data the
+// decoder filled in (decode_jpeg refuses the image then); extraneous bytes
+// before a marker, which many MJPEG cameras send, leave the picture whole and
+// are not counted.
 void jpeg_emit_message(j_common_ptr cinfo, int level) {
-  if (level < 0) ++cinfo->err->num_warnings;
+  if (level < 0 && cinfo->err->msg_code != JWRN_EXTRANEOUS_DATA) ++cinfo->err->num_warnings;
 }
 
 void jpeg_output_message(j_common_ptr) {}
@@ -64,8 +71,33 @@ void install_jpeg_error_handlers(JpegErrorManager& err) noexcept {
   err.pub.output_message = jpeg_output_message;
 }
 
+namespace {
+
+// Adobe's inverted CMYK (255 = no ink) to RGB: R = K - (255 - C) K / 256.
+void inverted_cmyk_to_rgb(const uint8_t* cmyk, uint32_t rgb[3]) noexcept {
+  const uint32_t k = cmyk[3];
+  for (int c = 0; c < 3; ++c) rgb[c] = k - ((255 - uint32_t{cmyk[c]}) * k >> 8);
+}
+
+// cvtColor over one row: Mat headers on the caller's bytes (the destination has
+// the right size and type, so cvtColor writes in place and allocates nothing).
+void cvt_row(const uint8_t* in, int in_channels, int width, int code, uint8_t* out) noexcept {
+  try {
+    const cv::Mat src(1, width, CV_8UC(in_channels), const_cast<uint8_t*>(in));
+    cv::Mat dst(1, width, CV_8UC3, out);
+    cv::cvtColor(src, dst, code);
+  } catch (...) {
+    // Only on a caller error (sizes are checked before): the row is left as is.
+  }
+}
+
+}  // namespace
+
 void row_to_grey(const uint8_t* in, RowLayout layout, int width, uint8_t* out) noexcept {
   switch (layout) {
+    case RowLayout::kGrey:
+      std::memcpy(out, in, static_cast<size_t>(width));
+      return;
     case RowLayout::kGreyAlpha:
       for (int x = 0; x < width; ++x) out[x] = in[2 * x];
       return;
@@ -83,10 +115,29 @@ void row_to_grey(const uint8_t* in, RowLayout layout, int width, uint8_t* out) n
       return;
     case RowLayout::kInvertedCmyk:
       for (int x = 0; x < width; ++x, in += 4) {
-        const uint32_t k = in[3];
-        const uint32_t r = k - ((255 - in[0]) * k >> 8), g = k - ((255 - in[1]) * k >> 8),
-                       b = k - ((255 - in[2]) * k >> 8);
-        out[x] = grey_of(r, g, b);
+        uint32_t rgb[3];
+        inverted_cmyk_to_rgb(in, rgb);
+        out[x] = grey_of(rgb[0], rgb[1], rgb[2]);
+      }
+      return;
+  }
+}
+
+void row_to_rgb(const uint8_t* in, RowLayout layout, int width, uint8_t* out) noexcept {
+  switch (layout) {
+    case RowLayout::kGrey: cvt_row(in, 1, width, cv::COLOR_GRAY2RGB, out); return;
+    case RowLayout::kGreyAlpha:
+      for (int x = 0; x < width; ++x, in += 2, out += 3) out[0] = out[1] = out[2] = in[0];
+      return;
+    case RowLayout::kRgb: std::memcpy(out, in, 3 * static_cast<size_t>(width)); return;
+    case RowLayout::kRgba: cvt_row(in, 4, width, cv::COLOR_RGBA2RGB, out); return;
+    case RowLayout::kBgr: cvt_row(in, 3, width, cv::COLOR_BGR2RGB, out); return;
+    case RowLayout::kBgrx: cvt_row(in, 4, width, cv::COLOR_BGRA2RGB, out); return;
+    case RowLayout::kInvertedCmyk:
+      for (int x = 0; x < width; ++x, in += 4, out += 3) {
+        uint32_t rgb[3];
+        inverted_cmyk_to_rgb(in, rgb);
+        for (int c = 0; c < 3; ++c) out[c] = static_cast<uint8_t>(rgb[c]);
       }
       return;
   }
@@ -162,8 +213,8 @@ ImageFormat detect_format(const uint8_t* data, size_t size) noexcept {
 
 CodecResult GreyDecoder::decode(const uint8_t* data, size_t size, const GreyTarget& dst) noexcept {
   if (data == nullptr || size == 0) return {CodecStatus::kBadArgument, "no encoded bytes"};
-  if (dst.data == nullptr || dst.width <= 0 || dst.height <= 0 || dst.stride < dst.width)
-    return {CodecStatus::kBadArgument, "destination buffer is null or its stride is below its width"};
+  if (!detail::valid_target(dst))
+    return {CodecStatus::kBadArgument, "destination buffer is null, not 1 or 3 channels, or its stride is too small"};
   switch (detect_format(data, size)) {
     case ImageFormat::kPng: return decode_png(data, size, dst);
     case ImageFormat::kJpeg: return decode_jpeg(data, size, dst);
@@ -172,6 +223,17 @@ CodecResult GreyDecoder::decode(const uint8_t* data, size_t size, const GreyTarg
     case ImageFormat::kUnknown: break;
   }
   return {CodecStatus::kNotAnImage, "not an image (PNG, JPEG, PGM/PPM or BMP expected)"};
+}
+
+void rgb_to_grey(const uint8_t* rgb, int w, int h, uint8_t* grey) noexcept {
+  if (rgb == nullptr || grey == nullptr || w <= 0 || h <= 0) return;
+  try {
+    const cv::Mat src(h, w, CV_8UC3, const_cast<uint8_t*>(rgb));
+    cv::Mat dst(h, w, CV_8UC1, grey);
+    cv::cvtColor(src, dst, cv::COLOR_RGB2GRAY);
+  } catch (...) {
+    // Headers over valid buffers of the stated size: cvtColor has nothing to refuse.
+  }
 }
 
 const char* to_string(CodecStatus status) noexcept {

@@ -1,7 +1,7 @@
 // Image codecs on the libraries that do the job (libpng 1.6, libjpeg-turbo),
 // without OpenCV's imgcodecs (whose dependencies - GDAL, OpenEXR, ... - cost
 // every process ~0.5 s in the dynamic loader):
-//   - decoding to 8-bit grey straight into a caller's buffer: PNG (grey,
+//   - decoding to 8-bit grey or RGB straight into a caller's buffer: PNG (grey,
 //     grey+alpha, RGB, RGBA, palette; 1/2/4/8-bit), JPEG (grey, YCbCr, RGB,
 //     CMYK), binary PGM/PPM/PBM (P4/P5/P6, maxval <= 255) and uncompressed BMP
 //     (1/4/8-bit palette, 24/32-bit);
@@ -16,6 +16,13 @@
 // the encoder), which is also what the OpenCV decoder gave before and avoids
 // upsampling the chroma planes only to throw them away. Alpha and tRNS
 // transparency are ignored (frames are taken as stored, not composited).
+//
+// RGB (a target with channels = 3): R, G, B bytes per pixel as stored; grey
+// images replicate their level to the three channels, palettes are looked up,
+// alpha is dropped; JPEG asks libjpeg for JCS_RGB (its own YCbCr -> RGB and
+// chroma upsampling), CMYK/YCCK as for grey. rgb_to_grey() of an RGB frame is
+// then the grey frame exactly for PNG, PNM and BMP; for JPEG it may differ from
+// the luma plane by a level (libjpeg's rounding in its colour conversion).
 //
 // Errors are a status and a static reason string; nothing here throws. The
 // libpng/libjpeg error handlers longjmp back to the decode/encode function that
@@ -67,17 +74,20 @@ enum class ImageFormat : uint8_t { kUnknown, kPng, kJpeg, kPnm, kBmp };
 // The format by signature (the content, not the file name, decides).
 ImageFormat detect_format(const uint8_t* data, size_t size) noexcept;
 
-// Where a decoder writes: `height` rows of `width` grey bytes, `stride` bytes
-// apart (stride >= width). Borrowed for the duration of the call.
+// Where a decoder writes: `height` rows of `width` pixels of `channels` bytes
+// (1: grey; 3: R, G, B), `stride` bytes apart (stride >= channels * width).
+// Borrowed for the duration of the call.
 struct GreyTarget {
   uint8_t* data = nullptr;
   int width = 0;
   int height = 0;
   std::ptrdiff_t stride = 0;
+  int channels = 1;  // 1 or 3 (kBadArgument otherwise)
 };
 
-// Decodes PNG, JPEG, PNM and BMP into 8-bit grey. One decoder per thread
-// (it owns scratch memory and a libjpeg decompressor); reuse it across frames.
+// Decodes PNG, JPEG, PNM and BMP into 8-bit grey or RGB (the target's
+// channels). One decoder per thread (it owns scratch memory and a libjpeg
+// decompressor); reuse it across frames.
 //
 // Lifecycle: configure(max_width) once (allocates), then decode() per image
 // (noexcept; allocations as described in the file comment). An unconfigured
@@ -147,6 +157,11 @@ struct JpegWriteOptions {
 // per-frame paths.
 CodecResult encode_png(const ImageView& image, const PngWriteOptions& options, std::vector<uint8_t>& out) noexcept;
 CodecResult encode_jpeg(const ImageView& image, const JpegWriteOptions& options, std::vector<uint8_t>& out) noexcept;
+
+// Grey of a packed RGB frame (stride 3*w) into `grey` (stride w): cvtColor
+// RGB2GRAY, whose 8-bit result is detail::grey_of(), so the grey of a PNG, PNM
+// or BMP decoded as RGB equals that image decoded as grey. No allocation.
+void rgb_to_grey(const uint8_t* rgb, int w, int h, uint8_t* grey) noexcept;
 
 namespace detail {
 // cvtColor(BGR2GRAY)'s 8-bit formula (see the file comment).

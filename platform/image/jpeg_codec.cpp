@@ -1,8 +1,9 @@
-// JPEG through libjpeg-turbo (libjpeg 6.2 API). Decoding asks libjpeg for
-// JCS_GRAYSCALE output: for YCbCr files it hands out the Y plane as decoded
+// JPEG through libjpeg-turbo (libjpeg 6.2 API). Decoding to grey asks libjpeg
+// for JCS_GRAYSCALE output: for YCbCr files it hands out the Y plane as decoded
 // (no chroma upsampling, no colour conversion), which is what OpenCV's decoder
-// returned for IMREAD_GRAYSCALE. CMYK/YCCK files (Adobe, inverted) are read as
-// CMYK rows and converted here.
+// returned for IMREAD_GRAYSCALE. Decoding to RGB asks for JCS_RGB (libjpeg
+// upsamples the chroma and converts; grey files are replicated by libjpeg).
+// CMYK/YCCK files (Adobe, inverted) are read as CMYK rows and converted here.
 //
 // setjmp discipline as in png_codec.cpp: JpegErrorManager::jump is set by the
 // function driving libjpeg (run_jpeg_decode, run_jpeg_encode), which holds only
@@ -17,6 +18,7 @@ namespace handcap::platform::image {
 namespace {
 
 constexpr CodecResult kJpegCorrupt{CodecStatus::kCorruptData, "JPEG: corrupt image data (libjpeg failed)"};
+constexpr CodecResult kJpegCorruptScan{CodecStatus::kCorruptData, "JPEG: corrupt scan data (libjpeg warned)"};
 constexpr CodecResult kJpegSize{CodecStatus::kSizeMismatch, "JPEG: image size differs from the destination"};
 constexpr CodecResult kJpegPrecision{CodecStatus::kUnsupported, "JPEG: not 8-bit precision"};
 constexpr CodecResult kJpegColourSpace{CodecStatus::kUnsupported, "JPEG: unsupported colour space"};
@@ -50,7 +52,7 @@ bool run_jpeg_decode(JpegDecodeJob* job) noexcept {
     case JCS_GRAYSCALE:
     case JCS_YCbCr:
     case JCS_RGB:
-      c->out_color_space = JCS_GRAYSCALE;
+      c->out_color_space = detail::rgb_target(job->dst) ? JCS_RGB : JCS_GRAYSCALE;
       break;
     case JCS_CMYK:
     case JCS_YCCK:
@@ -62,12 +64,17 @@ bool run_jpeg_decode(JpegDecodeJob* job) noexcept {
       return true;
   }
   jpeg_start_decompress(c);
+  // Rows libjpeg hands out must be the target's rows exactly (checked, not assumed).
+  if (!cmyk && c->output_components != job->dst.channels) {
+    job->early = kJpegColourSpace;
+    return true;
+  }
   while (c->output_scanline < c->output_height) {
-    uint8_t* grey_row = detail::target_row(job->dst, static_cast<int>(c->output_scanline));
-    JSAMPROW row = cmyk ? job->cmyk_row : grey_row;
+    const int y = static_cast<int>(c->output_scanline);
+    JSAMPROW row = cmyk ? job->cmyk_row : detail::target_row(job->dst, y);
     // A memory source never suspends: 0 rows can only mean a broken stream.
     if (jpeg_read_scanlines(c, &row, 1) != 1) return false;
-    if (cmyk) detail::row_to_grey(job->cmyk_row, detail::RowLayout::kInvertedCmyk, job->dst.width, grey_row);
+    if (cmyk) detail::row_to_target(job->cmyk_row, detail::RowLayout::kInvertedCmyk, job->dst, y);
   }
   jpeg_finish_decompress(c);
   return true;
@@ -93,6 +100,9 @@ CodecResult GreyDecoder::decode_jpeg(const uint8_t* data, size_t size, const Gre
   // jpeg_finish_decompress).
   jpeg_abort_decompress(&s.jpeg);
   if (!ran) return kJpegCorrupt;
+  // libjpeg fills corrupt entropy-coded data in (grey blocks) and only warns:
+  // such a frame is not the camera's picture.
+  if (job.early.ok() && s.jpeg_error.pub.num_warnings > 0) return kJpegCorruptScan;
   return job.early;
 }
 

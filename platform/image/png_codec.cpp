@@ -92,15 +92,26 @@ bool read_png_header(PngDecodeJob* job) noexcept {
   // is dropped later with the alpha channel.
   if (colour == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(job->png);
   if (colour == PNG_COLOR_TYPE_GRAY && depth < 8) png_set_expand_gray_1_2_4_to_8(job->png);
+  const bool rgb = detail::rgb_target(job->dst);
+  if (rgb) {
+    // Every layout to 8-bit RGB: grey replicated, alpha (and with it the tRNS
+    // expansion) stripped, so rows decode straight into the target.
+    if (colour == PNG_COLOR_TYPE_GRAY || colour == PNG_COLOR_TYPE_GRAY_ALPHA) png_set_gray_to_rgb(job->png);
+    png_set_strip_alpha(job->png);
+  }
   job->passes = png_set_interlace_handling(job->png);
   png_read_update_info(job->png, job->info);
   job->channels = png_get_channels(job->png, job->info);
   const size_t row_bytes = png_get_rowbytes(job->png, job->info);
   if (png_get_bit_depth(job->png, job->info) != 8 || job->channels < 1 || job->channels > 4 ||
-      row_bytes != static_cast<size_t>(job->channels) * job->width)
+      (rgb && job->channels != 3) || row_bytes != static_cast<size_t>(job->channels) * job->width)
     job->early = kPngLayout;
   return true;
 }
+
+// Rows libpng writes straight into the target: grey into a grey target, RGB
+// (after the transforms above) into an RGB one.
+bool png_rows_direct(const PngDecodeJob& job) noexcept { return job.channels == job.dst.channels; }
 
 detail::RowLayout png_row_layout(int channels) noexcept {
   return channels == 2 ? detail::RowLayout::kGreyAlpha
@@ -108,17 +119,18 @@ detail::RowLayout png_row_layout(int channels) noexcept {
                          : detail::RowLayout::kRgba;
 }
 
-// Phase 2: the pixels. Grey rows go straight into the destination (libpng
-// combines the interlace passes there too); colour rows go through `row`
-// (one row) or, interlaced, through `image` (the whole colour image), then to
-// grey. Reads the chunks after the image data (CRC checks) like any decoder.
+// Phase 2: the pixels. Rows in the target's layout go straight into the
+// destination (libpng combines the interlace passes there too); colour rows for
+// a grey target go through `row` (one row) or, interlaced, through `image` (the
+// whole colour image), then to grey. Reads the chunks after the image data (CRC
+// checks) like any decoder.
 bool read_png_pixels(PngDecodeJob* job, uint8_t* row, uint8_t* image) noexcept {
   if (setjmp(png_jmpbuf(job->png))) return false;
   const int h = static_cast<int>(job->height), w = static_cast<int>(job->width);
   const size_t colour_row_bytes = static_cast<size_t>(job->channels) * job->width;
   for (int pass = 0; pass < job->passes; ++pass) {
     for (int y = 0; y < h; ++y) {
-      if (job->channels == 1) {
+      if (png_rows_direct(*job)) {
         png_read_row(job->png, detail::target_row(job->dst, y), nullptr);
       } else if (image != nullptr) {
         png_read_row(job->png, image + static_cast<size_t>(y) * colour_row_bytes, nullptr);
@@ -180,7 +192,7 @@ CodecResult GreyDecoder::decode_png(const uint8_t* data, size_t size, const Grey
     result = job.early;
   } else {
     uint8_t* image = nullptr;
-    if (job.channels > 1 && job.passes > 1) {
+    if (!png_rows_direct(job) && job.passes > 1) {
       try {
         const size_t bytes = static_cast<size_t>(job.channels) * job.width * job.height;
         if (s.interlaced.size() < bytes) s.interlaced.resize(bytes);

@@ -73,23 +73,18 @@ CodecResult GreyDecoder::decode_pnm(const uint8_t* d, size_t size, const GreyTar
   uint8_t* scaled = state_->row.data();
   for (size_t y = 0; y < h; ++y) {
     const uint8_t* in = d + pos + y * row_bytes;
-    uint8_t* out = detail::target_row(dst, static_cast<int>(y));
+    // Samples as 8-bit grey (P4, P5) or RGB (P6) levels: in place for maxval
+    // 255 grey and colour, else scaled into the scratch row.
+    const uint8_t* samples = in;
     if (type == 4) {
-      for (size_t x = 0; x < w; ++x) out[x] = (in[x >> 3] >> (7 - (x & 7)) & 1) ? 0 : 255;  // 1 is black
-    } else if (type == 5) {
-      if (max_value == 255) {
-        std::memcpy(out, in, w);
-      } else {
-        for (size_t x = 0; x < w; ++x) out[x] = scale[in[x]];
-      }
-    } else {
-      const uint8_t* rgb = in;
-      if (max_value != 255) {
-        for (size_t i = 0; i < 3 * w; ++i) scaled[i] = scale[in[i]];
-        rgb = scaled;
-      }
-      detail::row_to_grey(rgb, detail::RowLayout::kRgb, static_cast<int>(w), out);
+      for (size_t x = 0; x < w; ++x) scaled[x] = (in[x >> 3] >> (7 - (x & 7)) & 1) ? 0 : 255;  // 1 is black
+      samples = scaled;
+    } else if (max_value != 255) {
+      for (size_t i = 0; i < row_bytes; ++i) scaled[i] = scale[in[i]];
+      samples = scaled;
     }
+    detail::row_to_target(samples, type == 6 ? detail::RowLayout::kRgb : detail::RowLayout::kGrey, dst,
+                          static_cast<int>(y));
   }
   return {};
 }
@@ -149,7 +144,9 @@ CodecResult GreyDecoder::decode_bmp(const uint8_t* d, size_t size, const GreyTar
   if (!layout_ok) return kBmpLayout;
   if (!ensure_scratch(dst.width)) return detail::kNoMemory;
 
+  const bool rgb = detail::rgb_target(dst);
   uint8_t lut[256] = {};
+  uint8_t rgb_lut[256][3] = {};
   if (palette) {
     const uint32_t max_colours = 1u << bpp;
     const uint32_t colours = (colours_used == 0 || colours_used > max_colours) ? max_colours : colours_used;
@@ -158,8 +155,18 @@ CodecResult GreyDecoder::decode_bmp(const uint8_t* d, size_t size, const GreyTar
     for (uint32_t i = 0; i < colours; ++i) {
       const uint8_t* e = d + palette_at + i * palette_entry;  // blue, green, red (, reserved)
       lut[i] = detail::grey_of(e[2], e[1], e[0]);
+      rgb_lut[i][0] = e[2];
+      rgb_lut[i][1] = e[1];
+      rgb_lut[i][2] = e[0];
     }
   }
+  // A palette index to the target's pixel (grey level or RGB triple).
+  const auto put = [&](uint8_t* out, size_t x, uint32_t index) {
+    if (rgb)
+      std::memcpy(out + 3 * x, rgb_lut[index], 3);
+    else
+      out[x] = lut[index];
+  };
   const size_t w = static_cast<size_t>(width), h = static_cast<size_t>(height);
   const size_t row_bytes = (w * bpp + 31) / 32 * 4;  // rows are padded to 4 bytes
   if (pixel_offset > size || (size - pixel_offset) / row_bytes < h) return kBmpShort;
@@ -168,19 +175,19 @@ CodecResult GreyDecoder::decode_bmp(const uint8_t* d, size_t size, const GreyTar
     uint8_t* out = detail::target_row(dst, static_cast<int>(y));
     switch (bpp) {
       case 1:
-        for (size_t x = 0; x < w; ++x) out[x] = lut[in[x >> 3] >> (7 - (x & 7)) & 1];
+        for (size_t x = 0; x < w; ++x) put(out, x, in[x >> 3] >> (7 - (x & 7)) & 1);
         break;
       case 4:
-        for (size_t x = 0; x < w; ++x) out[x] = lut[(x & 1) ? (in[x >> 1] & 0x0f) : (in[x >> 1] >> 4)];
+        for (size_t x = 0; x < w; ++x) put(out, x, (x & 1) ? (in[x >> 1] & 0x0f) : (in[x >> 1] >> 4));
         break;
       case 8:
-        for (size_t x = 0; x < w; ++x) out[x] = lut[in[x]];
+        for (size_t x = 0; x < w; ++x) put(out, x, in[x]);
         break;
       case 24:
-        detail::row_to_grey(in, detail::RowLayout::kBgr, static_cast<int>(w), out);
+        detail::row_to_target(in, detail::RowLayout::kBgr, dst, static_cast<int>(y));
         break;
       default:  // 32
-        detail::row_to_grey(in, detail::RowLayout::kBgrx, static_cast<int>(w), out);
+        detail::row_to_target(in, detail::RowLayout::kBgrx, dst, static_cast<int>(y));
         break;
     }
   }

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "platform/sources/frame_source.hpp"
 #include "platform/sources/pixel_formats.hpp"
 
 namespace handcap::platform::camera {
@@ -26,6 +27,10 @@ struct StreamSetup {
   int width = 0, height = 0;
   size_t stride = 0;           // bytes per line of plane 0
   PlaneFormat format = PlaneFormat::kGrey;
+  // Colour mode: how the buffer becomes RGB (kNone in grey mode and for MJPEG);
+  // NV12/NV21 read their chroma from plane 1, `chroma_stride` bytes a line.
+  RgbSource rgb = RgbSource::kNone;
+  size_t chroma_stride = 0;
   std::string format_name;     // "NV12"
   double fps = 30.0;           // what the camera was asked for (0 unknown)
   int buffer_count = 0;        // buffers allocated, one request each
@@ -57,13 +62,17 @@ class CameraBackend {
   virtual ~CameraBackend() = default;
   // Selects the camera ("" the first, "N" by index, else by id), configures one
   // stream near width x height (0: the camera's default) in a format this layer
-  // reads (`format` forces one by libcamera name), allocates `buffers` frame
-  // buffers, maps their plane 0 once and creates one request per buffer.
+  // reads in `layout` (`format` forces one by libcamera name), allocates
+  // `buffers` frame buffers, maps their plane 0 (and, for an RGB stream from
+  // NV12/NV21, plane 1) once and creates one request per buffer.
   // Throws DeviceError ("libcamera: no cameras found").
   virtual StreamSetup configure(const std::string& camera, int width, int height, double fps, int buffers,
-                                const std::string& format) = 0;
+                                const std::string& format, FrameLayout layout) = 0;
   // Plane 0 of buffer i, mapped in configure() and valid until stop().
   virtual const uint8_t* plane(int buffer, size_t* length) const noexcept = 0;
+  // Plane 1 (the chroma of NV12/NV21 in colour mode) of buffer i, or nullptr
+  // when it is not mapped; valid until stop().
+  virtual const uint8_t* chroma(int buffer, size_t* length) const noexcept = 0;
   // Starts capture and queues every request; completions go to `listener`
   // (borrowed until stop()). Throws DeviceError.
   virtual void start(CameraListener* listener) = 0;

@@ -20,15 +20,21 @@ CameraStreamSource::~CameraStreamSource() { stop(); }
 SourceInfo CameraStreamSource::configure() {
   stop();
   setup_ = backend_->configure(camera_, options_.width, options_.height, options_.fps,
-                               std::clamp(options_.buffer_count, 2, 32), options_.pixel_format);
+                               std::clamp(options_.buffer_count, 2, 32), options_.pixel_format, options_.layout);
   if (setup_.width <= 0 || setup_.height <= 0 || setup_.width > kMaxImageSide || setup_.height > kMaxImageSide ||
       setup_.buffer_count <= 0) {
     backend_->stop();
     throw DeviceError(fmt::format("{}: unusable stream {}x{} with {} buffers", spec_, setup_.width, setup_.height,
                                   setup_.buffer_count));
   }
+  const bool rgb = options_.layout == FrameLayout::kRgb8;
+  if (rgb && setup_.format != camera::PlaneFormat::kMjpeg && setup_.rgb == RgbSource::kNone) {
+    backend_->stop();
+    throw DeviceError(fmt::format("{}: pixel format {} cannot be converted to RGB", spec_, setup_.format_name));
+  }
   if (setup_.format == camera::PlaneFormat::kMjpeg)
-    mjpeg_decoder_.configure(setup_.width, setup_.height, /*reserve_file_buffer=*/false);
+    mjpeg_decoder_.configure(setup_.width, setup_.height, /*reserve_file_buffer=*/false, options_.layout);
+  if (rgb) warm_up_rgb_from_camera(setup_.rgb, setup_.width, setup_.height);
   {
     std::lock_guard lock(mutex_);
     ring_.assign(static_cast<size_t>(setup_.buffer_count), camera::CompletedBuffer{});
@@ -43,8 +49,9 @@ SourceInfo CameraStreamSource::configure() {
   info.frame_count = -1;
   info.live = true;
   info.paced = true;
-  info.description = fmt::format("{} {} {}x{}, {} buffers", spec_, setup_.format_name, setup_.width, setup_.height,
-                                 setup_.buffer_count);
+  info.layout = options_.layout;
+  info.description = fmt::format("{} {} {}x{}, {} buffers{}", spec_, setup_.format_name, setup_.width, setup_.height,
+                                 setup_.buffer_count, rgb ? ", RGB" : "");
   if (!setup_.description.empty()) info.description += " (" + setup_.description + ")";
   return info;
 }
@@ -118,7 +125,22 @@ FrameStatus CameraStreamSource::convert(const camera::CompletedBuffer& done, uin
     why = reason::kShortBuffer;
     return FrameStatus::kBadFrame;
   }
-  grey_from_packed(layout, plane, setup_.stride, dst, setup_.width, setup_.height);
+  if (options_.layout == FrameLayout::kRgb8) {
+    size_t chroma_length = 0;
+    const uint8_t* chroma = backend_->chroma(done.buffer, &chroma_length);
+    const size_t chroma_needed = chroma_frame_bytes(setup_.rgb, setup_.width, setup_.height, setup_.chroma_stride);
+    if (chroma_needed > 0 && (chroma == nullptr || chroma_length < chroma_needed)) {
+      why = reason::kShortBuffer;
+      return FrameStatus::kBadFrame;
+    }
+    if (!rgb_from_camera(setup_.rgb, plane, setup_.stride, chroma, setup_.chroma_stride, dst, setup_.width,
+                         setup_.height)) {
+      why = reason::kCorruptData;
+      return FrameStatus::kBadFrame;
+    }
+  } else {
+    grey_from_packed(layout, plane, setup_.stride, dst, setup_.width, setup_.height);
+  }
   why = "";
   return FrameStatus::kOk;
 }

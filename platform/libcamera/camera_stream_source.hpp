@@ -4,7 +4,8 @@
 // the completed buffer into a fixed ring (one slot per buffer: a buffer is in
 // flight at most once, so the ring never overflows) and wakes read(). read()
 // waits up to SourceOptions::timeout_ms (kTimeout), copies the luma of plane 0
-// into dst, and re-queues the same request (Request::ReuseBuffers in the real
+// into dst (colour mode: converts plane 0, and the chroma plane of NV12/NV21,
+// to RGB with cv::cvtColor; MJPEG decodes as RGB), and re-queues the same request (Request::ReuseBuffers in the real
 // backend): requests and buffers are created once in configure() and recycled.
 // A camera that disappears gives kDeviceLost once the frames already completed
 // are delivered, then kEndOfStream.

@@ -32,21 +32,31 @@ namespace formats = libcamera::formats;
 struct FormatChoice {
   PixelFormat format;
   PlaneFormat plane;
+  RgbSource rgb;  // colour mode's conversion (kNone: grey only, or MJPEG)
 };
 
 // YUV formats first: their Y plane is the grey image as it is (the brief:
 // "prefer a YUV format and take the Y plane"); then packed YUV, grey, MJPEG.
+// Colour mode skips the layouts cvtColor has no code for (planar 4:2:0 and
+// 4:2:2, NV16/NV61, VYUY).
 const FormatChoice kPreferred[] = {
-    {formats::NV12, PlaneFormat::kGrey},   {formats::YUV420, PlaneFormat::kGrey}, {formats::NV21, PlaneFormat::kGrey},
-    {formats::YVU420, PlaneFormat::kGrey}, {formats::NV16, PlaneFormat::kGrey},   {formats::NV61, PlaneFormat::kGrey},
-    {formats::YUV422, PlaneFormat::kGrey}, {formats::YUYV, PlaneFormat::kYuyv},   {formats::YVYU, PlaneFormat::kYuyv},
-    {formats::UYVY, PlaneFormat::kUyvy},   {formats::VYUY, PlaneFormat::kUyvy},   {formats::R8, PlaneFormat::kGrey},
-    {formats::MJPEG, PlaneFormat::kMjpeg},
+    {formats::NV12, PlaneFormat::kGrey, RgbSource::kNv12},   {formats::YUV420, PlaneFormat::kGrey, RgbSource::kNone},
+    {formats::NV21, PlaneFormat::kGrey, RgbSource::kNv21},   {formats::YVU420, PlaneFormat::kGrey, RgbSource::kNone},
+    {formats::NV16, PlaneFormat::kGrey, RgbSource::kNone},   {formats::NV61, PlaneFormat::kGrey, RgbSource::kNone},
+    {formats::YUV422, PlaneFormat::kGrey, RgbSource::kNone}, {formats::YUYV, PlaneFormat::kYuyv, RgbSource::kYuyv},
+    {formats::YVYU, PlaneFormat::kYuyv, RgbSource::kYvyu},   {formats::UYVY, PlaneFormat::kUyvy, RgbSource::kUyvy},
+    {formats::VYUY, PlaneFormat::kUyvy, RgbSource::kNone},   {formats::R8, PlaneFormat::kGrey, RgbSource::kGrey},
+    {formats::MJPEG, PlaneFormat::kMjpeg, RgbSource::kNone},
 };
 
-const FormatChoice* find_choice(const PixelFormat& f) {
+bool readable_in(const FormatChoice& c, FrameLayout layout) {
+  return layout == FrameLayout::kGrey8 || c.rgb != RgbSource::kNone || c.plane == PlaneFormat::kMjpeg;
+}
+
+// A format this layer reads in `layout`, or nullptr.
+const FormatChoice* find_choice(const PixelFormat& f, FrameLayout layout) {
   for (const auto& c : kPreferred)
-    if (c.format == f) return &c;
+    if (c.format == f) return readable_in(c, layout) ? &c : nullptr;
   return nullptr;
 }
 
@@ -116,7 +126,8 @@ class LibcameraBackend final : public CameraBackend {
   ~LibcameraBackend() override { stop(); }
 
   StreamSetup configure(const std::string& which, int width, int height, double fps, int buffers,
-                        const std::string& format) override {
+                        const std::string& format, FrameLayout layout) override {
+    const char* readable = layout == FrameLayout::kRgb8 ? "readable as RGB" : "readable as grey";
     stop();
     manager_ = shared_camera_manager();
     camera_ = select_camera(*manager_, which);
@@ -135,13 +146,13 @@ class LibcameraBackend final : public CameraBackend {
     const FormatChoice* choice = nullptr;
     if (!format.empty()) {
       const PixelFormat wanted = PixelFormat::fromString(format);
-      choice = find_choice(wanted);
-      if (!choice) fail(name_ + ": pixel format " + format + " is not readable as grey");
+      choice = find_choice(wanted, layout);
+      if (!choice) fail(name_ + ": pixel format " + format + " is not " + readable);
       if (std::find(offered.begin(), offered.end(), wanted) == offered.end())
         fail(name_ + ": pixel format " + format + " is not offered (offers " + offered_names + ")");
     } else {
       for (const auto& c : kPreferred) {
-        if (std::find(offered.begin(), offered.end(), c.format) != offered.end()) {
+        if (readable_in(c, layout) && std::find(offered.begin(), offered.end(), c.format) != offered.end()) {
           choice = &c;
           break;
         }
@@ -153,8 +164,13 @@ class LibcameraBackend final : public CameraBackend {
     sc.bufferCount = static_cast<unsigned>(buffers);
     const auto status = config_->validate();
     if (status == libcamera::CameraConfiguration::Invalid) fail(name_ + ": the stream configuration is invalid");
-    choice = find_choice(sc.pixelFormat);
-    if (!choice) fail(name_ + ": the camera adjusted the format to " + sc.pixelFormat.toString() + ", not readable");
+    choice = find_choice(sc.pixelFormat, layout);
+    if (!choice) fail(name_ + ": the camera adjusted the format to " + sc.pixelFormat.toString() + ", not " + readable);
+    const RgbSource rgb = layout == FrameLayout::kRgb8 ? choice->rgb : RgbSource::kNone;
+    const bool two_planes = rgb == RgbSource::kNv12 || rgb == RgbSource::kNv21;
+    if (two_planes && (sc.size.width % 2 != 0 || sc.size.height % 2 != 0))
+      fail(fmt::format("{}: {} at an odd size {} cannot be converted to RGB", name_, sc.pixelFormat.toString(),
+                       sc.size.toString()));
     if (status == libcamera::CameraConfiguration::Adjusted)
       spdlog::info("{}: configuration adjusted to {}", name_, sc.toString());
     if (camera_->configure(config_.get()) < 0) fail(name_ + ": configure failed");
@@ -165,9 +181,11 @@ class LibcameraBackend final : public CameraBackend {
     const auto& frame_buffers = allocator_->buffers(stream_);
     if (frame_buffers.empty()) fail(name_ + ": no frame buffers");
     planes_.clear();
+    chroma_planes_.clear();
     for (size_t i = 0; i < frame_buffers.size(); ++i) {
       libcamera::FrameBuffer* fb = frame_buffers[i].get();
-      planes_.push_back(map_plane0(*fb));
+      planes_.push_back(map_plane(*fb, 0));
+      if (two_planes) chroma_planes_.push_back(map_plane(*fb, 1));
       std::unique_ptr<libcamera::Request> request = camera_->createRequest(i);
       if (!request || request->addBuffer(stream_, fb) != 0) fail(name_ + ": cannot create a capture request");
       requests_.push_back(std::move(request));
@@ -178,19 +196,22 @@ class LibcameraBackend final : public CameraBackend {
     setup.height = static_cast<int>(sc.size.height);
     setup.stride = sc.stride;
     setup.format = choice->plane;
+    setup.rgb = rgb;
     setup.format_name = sc.pixelFormat.toString();
     setup.fps = fps;
     setup.buffer_count = static_cast<int>(frame_buffers.size());
     setup.description = camera_model(*camera_).empty() ? camera_->id() : camera_->id() + ", " + camera_model(*camera_);
     if (setup.stride == 0) setup.stride = setup.format == PlaneFormat::kGrey ? sc.size.width : 2 * sc.size.width;
+    // NV12/NV21: the interleaved chroma lines are as long as the luma lines.
+    if (two_planes) setup.chroma_stride = setup.stride;
     fps_ = fps;
     return setup;
   }
 
-  const uint8_t* plane(int buffer, size_t* length) const noexcept override {
-    if (buffer < 0 || static_cast<size_t>(buffer) >= planes_.size()) return nullptr;
-    if (length) *length = planes_[static_cast<size_t>(buffer)].length;
-    return planes_[static_cast<size_t>(buffer)].data;
+  const uint8_t* plane(int buffer, size_t* length) const noexcept override { return plane_of(planes_, buffer, length); }
+
+  const uint8_t* chroma(int buffer, size_t* length) const noexcept override {
+    return plane_of(chroma_planes_, buffer, length);
   }
 
   void start(CameraListener* listener) override {
@@ -229,6 +250,7 @@ class LibcameraBackend final : public CameraBackend {
     for (const auto& m : mappings_) ::munmap(m.base, m.length);
     mappings_.clear();
     planes_.clear();
+    chroma_planes_.clear();
     if (allocator_ && stream_) allocator_->free(stream_);
     allocator_.reset();
     stream_ = nullptr;
@@ -255,10 +277,17 @@ class LibcameraBackend final : public CameraBackend {
     throw DeviceError(message);
   }
 
-  // Plane 0 of a frame buffer, mapping each dmabuf once (the planes of one
-  // buffer often share a dmabuf at different offsets).
-  Plane map_plane0(const libcamera::FrameBuffer& fb) {
-    const libcamera::FrameBuffer::Plane& p = fb.planes().front();
+  static const uint8_t* plane_of(const std::vector<Plane>& planes, int buffer, size_t* length) noexcept {
+    if (buffer < 0 || static_cast<size_t>(buffer) >= planes.size()) return nullptr;
+    if (length) *length = planes[static_cast<size_t>(buffer)].length;
+    return planes[static_cast<size_t>(buffer)].data;
+  }
+
+  // Plane `index` of a frame buffer, mapping each dmabuf once (the planes of
+  // one buffer often share a dmabuf at different offsets).
+  Plane map_plane(const libcamera::FrameBuffer& fb, size_t index) {
+    if (index >= fb.planes().size()) fail(name_ + ": frame buffer without the expected planes");
+    const libcamera::FrameBuffer::Plane& p = fb.planes()[index];
     const int fd = p.fd.get();
     auto it = std::find_if(mappings_.begin(), mappings_.end(), [fd](const Mapping& m) { return m.fd == fd; });
     if (it == mappings_.end()) {
@@ -311,6 +340,7 @@ class LibcameraBackend final : public CameraBackend {
   std::vector<std::unique_ptr<libcamera::Request>> requests_;
   std::vector<Mapping> mappings_;
   std::vector<Plane> planes_;
+  std::vector<Plane> chroma_planes_;  // plane 1 of each buffer (RGB from NV12/NV21), else empty
   std::string name_ = "libcamera";
   double fps_ = 0;
   bool acquired_ = false;
@@ -346,7 +376,7 @@ std::vector<CameraDescription> list_libcamera_cameras() {
       for (const auto& f : formats.pixelformats()) {
         CameraDescription::Format entry;
         entry.name = f.toString();
-        entry.supported = find_choice(f) != nullptr;
+        entry.supported = find_choice(f, FrameLayout::kGrey8) != nullptr;
         for (const auto& s : formats.sizes(f)) entry.sizes.push_back(s.toString());
         d.formats.push_back(std::move(entry));
       }

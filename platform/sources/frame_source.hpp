@@ -5,7 +5,8 @@
 // start() (throws) -> read() per frame (never throws, never allocates on the
 // live paths; returns a status) -> stop() (idempotent; the destructor calls it).
 // Ownership: open_source() returns the source by unique_ptr; read() borrows the
-// caller's frame buffer of width*height bytes for the duration of the call.
+// caller's frame buffer of SourceInfo::frame_bytes() bytes (width*height in
+// grey, width*height*3 in RGB) for the duration of the call.
 // docs/sources.md describes the specs, the bad-frame reasons and the limits.
 #pragma once
 
@@ -26,6 +27,15 @@ enum class FrameStatus : uint8_t {
 
 const char* to_string(FrameStatus status) noexcept;
 
+// What read() writes into dst, row after row with no padding:
+//   kGrey8: 1 byte a pixel, stride = width;
+//   kRgb8:  3 bytes a pixel, R first, stride = 3 * width.
+enum class FrameLayout : uint8_t { kGrey8, kRgb8 };
+
+const char* to_string(FrameLayout layout) noexcept;
+
+constexpr int bytes_per_pixel(FrameLayout layout) noexcept { return layout == FrameLayout::kRgb8 ? 3 : 1; }
+
 struct SourceInfo {
   int width = 0, height = 0;
   double fps = 30;
@@ -35,6 +45,13 @@ struct SourceInfo {
   // camera, or a replay paced like one (MemorySource::set_paced).
   bool paced = false;
   std::string description;     // e.g. "v4l2:/dev/video0 uvcvideo 'USB Camera' YUYV 640x480"
+  // The layout read() delivers (SourceOptions::layout, which every source honours).
+  FrameLayout layout = FrameLayout::kGrey8;
+
+  // Bytes of one frame: the size of read()'s dst.
+  size_t frame_bytes() const noexcept {
+    return static_cast<size_t>(width) * static_cast<size_t>(height) * static_cast<size_t>(bytes_per_pixel(layout));
+  }
 };
 
 struct FrameMeta {
@@ -48,6 +65,12 @@ struct FrameMeta {
 // (checked before any allocation or decoding).
 inline constexpr int kMaxImageSide = 16384;
 inline constexpr long long kMaxImagePixels = 1LL << 26;  // 67 Mpx, e.g. 8192x8192
+// Default memory budget of a run's frames: the largest frame (in pixels) a
+// source configures. Every frame slot, edge map and raster of the tracker is
+// sized from it (about 200 bytes per pixel in all), so 3840x2160 stays below
+// 2 GB. SourceOptions::max_frame_pixels (`--max-frame-pixels`) changes it.
+inline constexpr long long kDefaultMaxFramePixels = 3840LL * 2160LL;
+inline constexpr long long kDefaultMaxMissingFrames = 100;
 
 struct SourceOptions {
   // Cameras: requested capture size (0: the device's current size). Files: the
@@ -66,18 +89,41 @@ struct SourceOptions {
   // v4l2: force a pixel format ("GREY", "YUYV", "MJPG"); empty: prefer GREY,
   // then YUYV, then MJPEG. libcamera: a libcamera format name ("NV12").
   std::string pixel_format;
+  // The frames read() delivers: 8-bit grey (default) or 8-bit RGB.
+  FrameLayout layout = FrameLayout::kGrey8;
+  // Frames larger than this many pixels are refused by configure() (InputError,
+  // exit 3) before any buffer of that size is allocated.
+  long long max_frame_pixels = kDefaultMaxFramePixels;
+  // Numbered frame files (a sequence's pattern): this many missing in a row
+  // end the stream (early_end() says where) instead of a bad frame each up
+  // to the declared count. 0: never.
+  long long max_missing_frames = kDefaultMaxMissingFrames;
 };
+
+// Throws InputError naming `what` when a width x height frame exceeds
+// options.max_frame_pixels.
+void check_frame_budget(const std::string& what, int width, int height, const SourceOptions& options);
 
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
   virtual SourceInfo configure() = 0;     // opens, learns the size; may allocate; throws InputError / DeviceError with one clear line
   virtual void start() = 0;               // throws DeviceError
-  // Decodes the next frame as 8-bit grey into dst (configure()'s width*height bytes, stride = width).
+  // Decodes the next frame into dst in the configured layout (configure()'s frame_bytes(): grey
+  // width*height bytes, stride = width; RGB width*height*3 bytes, stride = 3*width).
   // Never throws; a bad frame (missing, truncated, zero bytes, not an image, other size, absurd
   // header dimensions) returns kBadFrame with meta.reason and the stream goes on; kEndOfStream at the end.
   virtual FrameStatus read(uint8_t* dst, FrameMeta& meta) noexcept = 0;
   virtual void stop() noexcept = 0;
+  // True when `path` is a file this source reads (a frame, the video), which
+  // no output may overwrite. Start-up only.
+  virtual bool reads_file(const std::string& path) const {
+    (void)path;
+    return false;
+  }
+  // After kEndOfStream: why the stream ended before its declared end (empty:
+  // it did not). Not for the hot path.
+  virtual std::string early_end() const { return {}; }
 };
 
 // "dir:PATTERN" (printf pattern like frames/%06d.png over 0..N-1 until the first missing index, or

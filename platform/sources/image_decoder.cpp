@@ -75,9 +75,10 @@ const char* probe_image_file(const char* path, ImageHeader& header) noexcept {
   return check_image_complete(header, bytes.data(), bytes.size());
 }
 
-void GreyFrameDecoder::configure(int width, int height, bool reserve_file_buffer) {
+void GreyFrameDecoder::configure(int width, int height, bool reserve_file_buffer, FrameLayout layout) {
   width_ = width;
   height_ = height;
+  layout_ = layout;
   max_file_bytes_ = size_t{16} * static_cast<size_t>(width) * static_cast<size_t>(height) + (size_t{1} << 20);
   bytes_.clear();
   if (reserve_file_buffer) bytes_.reserve(max_file_bytes_);
@@ -101,7 +102,9 @@ FrameStatus GreyFrameDecoder::decode_memory(const uint8_t* data, size_t size, ui
     why = r;
     return FrameStatus::kBadFrame;
   }
-  const image::CodecResult decoded = codec_.decode(data, size, {dst, width_, height_, width_});
+  const int channels = bytes_per_pixel(layout_);
+  const image::CodecResult decoded =
+      codec_.decode(data, size, {dst, width_, height_, static_cast<std::ptrdiff_t>(channels) * width_, channels});
   if (!decoded.ok()) {
     why = reason_for(decoded.status);
     return FrameStatus::kBadFrame;

@@ -1,6 +1,7 @@
 #include "platform/sources/image_list_source.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
 
@@ -10,6 +11,8 @@
 #include <fmt/format.h>
 
 #include "platform/errors.hpp"
+#include "platform/files/output_file.hpp"
+#include "platform/sources/bad_frame_reasons.hpp"
 
 namespace handcap::platform {
 
@@ -18,6 +21,13 @@ namespace {
 bool is_regular_file(const std::string& path) {
   struct stat st {};
   return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+// Anything at the path: a directory, FIFO or device where a frame should be
+// is listed (and read as a bad frame), not the end of the numbering.
+bool exists(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0;
 }
 
 bool has_image_extension(const std::filesystem::path& p) {
@@ -86,7 +96,7 @@ std::vector<std::string> expand_frame_spec(const std::string& pattern) {
     long long first = is_regular_file(format_frame_index(pattern, 0)) ? 0 : 1;
     for (long long i = first; i < kMaxListedFrames + first; ++i) {
       std::string path = format_frame_index(pattern, i);
-      if (!is_regular_file(path)) break;
+      if (!exists(path)) break;
       paths.push_back(std::move(path));
     }
     if (paths.empty())
@@ -178,7 +188,8 @@ SourceInfo ImageListSource::configure() {
              static_cast<long long>(width) * height > kMaxImagePixels) {
     throw InputError(fmt::format("{}: requested size {}x{} is too large", description_, width, height));
   }
-  decoder_.configure(width, height);
+  check_frame_budget(description_, width, height, options_);
+  decoder_.configure(width, height, /*reserve_file_buffer=*/true, options_.layout);
   pacer_.set_rate(options_.paced ? fps_ : 0.0);
   next_ = 0;
   configured_ = true;
@@ -188,6 +199,7 @@ SourceInfo ImageListSource::configure() {
   info.fps = fps_;
   info.frame_count = count;
   info.live = false;
+  info.layout = options_.layout;
   info.description = fmt::format("{} ({} frames, {}x{})", description_, count, width, height);
   return info;
 }
@@ -195,6 +207,8 @@ SourceInfo ImageListSource::configure() {
 void ImageListSource::start() {
   if (!configured_) throw InputError(description_ + ": start() before configure()");
   next_ = 0;
+  missing_run_ = 0;
+  ended_early_at_ = -1;
   pacer_.restart(steady_now_ns());
 }
 
@@ -212,7 +226,48 @@ FrameStatus ImageListSource::read(uint8_t* dst, FrameMeta& meta) noexcept {
   meta.status = decoder_.decode_file(path_at(index), dst, why);
   meta.reason = why;
   ++next_;
+  // By content: the literal's address may differ between translation units.
+  missing_run_ = std::strcmp(why, reason::kMissingFile) == 0 ? missing_run_ + 1 : 0;
+  if (pattern_ && options_.max_missing_frames > 0 && missing_run_ >= options_.max_missing_frames) {
+    ended_early_at_ = index + 1 - missing_run_;
+    next_ = static_cast<size_t>(frame_count());  // every later read() is the end of the stream
+  }
   return meta.status;
+}
+
+bool ImageListSource::reads_file(const std::string& path) const {
+  const std::filesystem::path p(path);
+  const std::string name = p.filename().string();
+  const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
+  if (!pattern_) {
+    for (const std::string& frame : paths_)
+      if (std::filesystem::path(frame).filename() == name && same_file(frame, path)) return true;
+    return false;
+  }
+  const std::filesystem::path frames(pattern_->prefix + pattern_->pattern);
+  const std::string frame_dir = frames.has_parent_path() ? frames.parent_path().string() : std::string(".");
+  const std::string frame_name = frames.filename().string();
+  if (frame_dir.find('%') != std::string::npos || !same_file(dir, frame_dir)) return false;
+  // The index the name would carry: its digits where the conversion stands.
+  const size_t conv = frame_name.find('%');
+  if (conv == std::string::npos || name.size() < conv || name.compare(0, conv, frame_name, 0, conv) != 0) return false;
+  size_t end = conv;
+  while (end < name.size() && name[end] == ' ') ++end;
+  long long index = 0;
+  int digits = 0;
+  while (end < name.size() && name[end] >= '0' && name[end] <= '9' && digits < 18) {
+    index = index * 10 + (name[end++] - '0');
+    ++digits;
+  }
+  return digits > 0 && index < pattern_->count && format_frame_index(frame_name, index) == name;
+}
+
+std::string ImageListSource::early_end() const {
+  if (ended_early_at_ < 0) return {};
+  return fmt::format("{}: frames {} to {} are missing ({} in a row); the stream ends there, {} frames before its "
+                     "declared end",
+                     description_, ended_early_at_, ended_early_at_ + missing_run_ - 1, missing_run_,
+                     frame_count() - ended_early_at_ - missing_run_);
 }
 
 }  // namespace handcap::platform

@@ -42,6 +42,8 @@ class ImageListSource final : public FrameSource {
   void start() override;
   FrameStatus read(uint8_t* dst, FrameMeta& meta) noexcept override;
   void stop() noexcept override {}
+  bool reads_file(const std::string& path) const override;
+  std::string early_end() const override;
 
   static constexpr int kProbeLimit = 32;
 
@@ -62,6 +64,8 @@ class ImageListSource final : public FrameSource {
   FramePacer pacer_;
   size_t next_ = 0;
   bool configured_ = false;
+  long long missing_run_ = 0;    // consecutive missing files before next_
+  long long ended_early_at_ = -1;  // first of the missing run that ended the stream
 };
 
 // Paths of a "dir:" spec (without the prefix):

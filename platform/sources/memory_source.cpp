@@ -10,11 +10,12 @@
 
 namespace handcap::platform {
 
-MemorySource::MemorySource(int width, int height, double fps)
-    : width_(width), height_(height), frame_bytes_(0), fps_(fps > 0 ? fps : 30.0) {
+MemorySource::MemorySource(int width, int height, double fps, FrameLayout layout)
+    : width_(width), height_(height), layout_(layout), frame_bytes_(0), fps_(fps > 0 ? fps : 30.0) {
   if (width <= 0 || height <= 0 || width > kMaxImageSide || height > kMaxImageSide)
     throw InputError(fmt::format("memory source: invalid frame size {}x{}", width, height));
-  frame_bytes_ = static_cast<size_t>(width) * static_cast<size_t>(height);
+  frame_bytes_ =
+      static_cast<size_t>(width) * static_cast<size_t>(height) * static_cast<size_t>(bytes_per_pixel(layout));
 }
 
 void MemorySource::add_frame(const uint8_t* pixels) {
@@ -31,7 +32,7 @@ void MemorySource::add_bad_frame(const char* why) {
 
 std::unique_ptr<MemorySource> MemorySource::preload(FrameSource& source, long long max_frames) {
   const SourceInfo info = source.configure();
-  auto memory = std::make_unique<MemorySource>(info.width, info.height, info.fps);
+  auto memory = std::make_unique<MemorySource>(info.width, info.height, info.fps, info.layout);
   if (info.frame_count > 0) {
     const long long n = max_frames >= 0 ? std::min(max_frames, info.frame_count) : info.frame_count;
     memory->pixels_.reserve(static_cast<size_t>(n) * memory->frame_bytes_);
@@ -67,7 +68,9 @@ SourceInfo MemorySource::configure() {
   info.frame_count = static_cast<long long>(statuses_.size()) * repeat_;
   info.live = false;
   info.paced = paced_;
-  info.description = fmt::format("memory ({} frames x {}, {}x{}{})", statuses_.size(), repeat_, width_, height_,
+  info.layout = layout_;
+  info.description = fmt::format("memory ({} frames x {}, {}x{}{}{})", statuses_.size(), repeat_, width_, height_,
+                                 layout_ == FrameLayout::kRgb8 ? " RGB" : "",
                                  paced_ ? fmt::format(", paced at {:.3g} fps", fps_) : std::string());
   return info;
 }

@@ -1,7 +1,8 @@
 // Frames preloaded in memory, for benchmarks and tests of the engine: read()
 // is one memcpy (no decoding, no allocation), optionally paced at a fixed rate
 // like a camera, optionally repeated. Bad frames can be recorded too, so a
-// replay reproduces a stream's failures.
+// replay reproduces a stream's failures. Frames are kept and delivered in one
+// layout (grey by default, or RGB: preload() keeps the source's layout).
 #pragma once
 
 #include <cstdint>
@@ -16,9 +17,10 @@ namespace handcap::platform {
 
 class MemorySource final : public FrameSource {
  public:
-  MemorySource(int width, int height, double fps = 30.0);
+  MemorySource(int width, int height, double fps = 30.0, FrameLayout layout = FrameLayout::kGrey8);
 
-  // Setup (allocates): copies width*height bytes.
+  // Setup (allocates): copies one frame of the layout (width*height bytes in
+  // grey, width*height*3 in RGB).
   void add_frame(const uint8_t* pixels);
   // Setup: a frame replayed as kBadFrame with this static reason.
   void add_bad_frame(const char* why);
@@ -33,6 +35,7 @@ class MemorySource final : public FrameSource {
   size_t size() const noexcept { return statuses_.size(); }
   int width() const noexcept { return width_; }
   int height() const noexcept { return height_; }
+  FrameLayout layout() const noexcept { return layout_; }
 
   // Reads every frame of `source` (configure, start, read until the end, stop),
   // keeping bad frames as such, up to `max_frames` (< 0: all). Throws what the
@@ -46,6 +49,7 @@ class MemorySource final : public FrameSource {
 
  private:
   int width_, height_;
+  FrameLayout layout_;
   size_t frame_bytes_;
   double fps_;
   bool paced_ = false;

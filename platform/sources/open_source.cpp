@@ -25,6 +25,14 @@ const char* to_string(FrameStatus status) noexcept {
   return "unknown";
 }
 
+const char* to_string(FrameLayout layout) noexcept {
+  switch (layout) {
+    case FrameLayout::kGrey8: return "grey8";
+    case FrameLayout::kRgb8: return "rgb8";
+  }
+  return "unknown";
+}
+
 std::unique_ptr<FrameSource> open_source(const std::string& spec, const SourceOptions& options) {
   const size_t colon = spec.find(':');
   const std::string scheme = spec.substr(0, colon);

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "platform/errors.hpp"
+#include "platform/files/output_file.hpp"
 #include "platform/sources/bad_frame_reasons.hpp"
 #include "platform/video/video_io.hpp"
 
@@ -12,6 +13,8 @@ namespace handcap::platform {
 
 VideoFileSource::VideoFileSource(std::string path, SourceOptions options)
     : path_(std::move(path)), options_(std::move(options)) {}
+
+bool VideoFileSource::reads_file(const std::string& path) const { return same_file(path_, path); }
 
 SourceInfo VideoFileSource::configure() {
   const std::string spec = "file:" + path_;
@@ -31,6 +34,7 @@ SourceInfo VideoFileSource::configure() {
   height_ = video.height;
   if (width_ > kMaxImageSide || height_ > kMaxImageSide || static_cast<long long>(width_) * height_ > kMaxImagePixels)
     throw InputError(fmt::format("{}: frame size {}x{} is too large", spec, width_, height_));
+  check_frame_budget(spec, width_, height_, options_);
   if (options_.width > 0 && options_.height > 0 && (options_.width != width_ || options_.height != height_))
     throw InputError(fmt::format("{}: frames are {}x{}, not the required {}x{}", spec, width_, height_, options_.width,
                                  options_.height));
@@ -48,6 +52,7 @@ SourceInfo VideoFileSource::configure() {
   // whatever it says.
   info.frame_count = video.frame_count;
   info.live = false;
+  info.layout = options_.layout;
   info.description = fmt::format("{} ({} {}x{} @ {:.3g} fps)", spec, backend_, width_, height_, fps_);
   return info;
 }
@@ -67,7 +72,9 @@ FrameStatus VideoFileSource::read(uint8_t* dst, FrameMeta& meta) noexcept {
   meta.capture_ns = pacer_.paced() ? pacer_.wait(next_) : steady_now_ns();
   ++next_;
   meta.status = FrameStatus::kBadFrame;
-  switch (reader_->read_grey(dst, width_)) {
+  const video::VideoReadStatus status = options_.layout == FrameLayout::kRgb8 ? reader_->read_rgb(dst, 3 * width_)
+                                                                              : reader_->read_grey(dst, width_);
+  switch (status) {
     case video::VideoReadStatus::kOk:
       consecutive_errors_ = 0;
       meta.status = FrameStatus::kOk;

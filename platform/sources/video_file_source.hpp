@@ -1,6 +1,7 @@
 // Frames of a video file through the video plug-in (platform/video: OpenCV
 // videoio in libhandcap_video.so, FFMPEG backend, GStreamer as the fallback),
-// converted to grey into the caller's buffer.
+// converted to grey (or, with SourceOptions::layout kRgb8, to RGB) into the
+// caller's buffer.
 #pragma once
 
 #include <memory>
@@ -26,6 +27,7 @@ class VideoFileSource final : public FrameSource {
   void start() override;
   FrameStatus read(uint8_t* dst, FrameMeta& meta) noexcept override;
   void stop() noexcept override;
+  bool reads_file(const std::string& path) const override;
 
   // The backend that opened the file ("FFMPEG", "GSTREAMER").
   const std::string& backend() const noexcept { return backend_; }

@@ -12,8 +12,9 @@
 // SIGPIPE from a write is sent to the writing thread, so blocking it in the
 // one thread that calls into the library is enough; threads the library
 // starts meanwhile inherit the blocked mask (their writes then fail with EPIPE
-// too). The process-wide disposition is left alone: `handcap track | head`
-// still ends the program when the reader goes away.
+// too). The handcap program itself ignores SIGPIPE (apps/handcap/main.cpp:
+// a closed stdout is an output error, exit 5); this guard is for processes
+// that keep the default disposition, such as the tests.
 //
 // Header-only: the video plug-in (libhandcap_video.so) links nothing of
 // handcap. Neither member allocates; each makes two or three system calls.

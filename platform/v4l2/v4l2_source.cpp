@@ -38,6 +38,25 @@ uint32_t fourcc_from(const std::string& s) {
   return v4l2_fourcc(padded[0], padded[1], padded[2], padded[3]);
 }
 
+// The RGB conversion of a packed format (colour mode); kNone: none (VYUY has
+// no cvtColor code, MJPEG is decoded instead).
+RgbSource rgb_source_of(uint32_t f) {
+  switch (f) {
+    case V4L2_PIX_FMT_GREY: return RgbSource::kGrey;
+    case V4L2_PIX_FMT_YUYV: return RgbSource::kYuyv;
+    case V4L2_PIX_FMT_YVYU: return RgbSource::kYvyu;
+    case V4L2_PIX_FMT_UYVY: return RgbSource::kUyvy;
+    default: return RgbSource::kNone;
+  }
+}
+
+bool is_mjpeg(uint32_t f) { return f == V4L2_PIX_FMT_MJPEG || f == V4L2_PIX_FMT_JPEG; }
+
+// Formats the source can deliver in `layout`.
+bool readable_in(uint32_t f, FrameLayout layout) {
+  return is_supported(f) && (layout == FrameLayout::kGrey8 || is_mjpeg(f) || rgb_source_of(f) != RgbSource::kNone);
+}
+
 // Errors that mean the device node is gone or unusable for good.
 bool is_gone(int err) { return err == ENODEV || err == ENXIO || err == EBADF || err == ENOENT || err == EPIPE; }
 
@@ -97,10 +116,13 @@ SourceInfo V4l2Source::configure() {
     chosen = fourcc_from(options_.pixel_format);
     if (!is_supported(chosen))
       fail("pixel format " + options_.pixel_format + " is not supported (GREY, YUYV, YVYU, UYVY, VYUY, MJPG, JPEG)");
+    if (!readable_in(chosen, options_.layout))
+      fail("pixel format " + options_.pixel_format +
+           " cannot be converted to RGB (GREY, YUYV, YVYU, UYVY, MJPG, JPEG can)");
     if (!offers(chosen)) fail("pixel format " + options_.pixel_format + " is not offered (offers " + offered_names + ")");
   } else {
     for (uint32_t f : kPreferred) {
-      if (offers(f)) {
+      if (offers(f) && readable_in(f, options_.layout)) {
         chosen = f;
         break;
       }
@@ -129,14 +151,16 @@ SourceInfo V4l2Source::configure() {
     spdlog::warn("v4l2:{}: asked for {}x{}, the driver gives {}x{}", device_, options_.width, options_.height, width_,
                  height_);
   pixel_format_ = chosen;
-  mjpeg_ = chosen == V4L2_PIX_FMT_MJPEG || chosen == V4L2_PIX_FMT_JPEG;
+  mjpeg_ = is_mjpeg(chosen);
+  rgb_source_ = options_.layout == FrameLayout::kRgb8 ? rgb_source_of(chosen) : RgbSource::kNone;
+  warm_up_rgb_from_camera(rgb_source_, width_, height_);
   layout_ = (chosen == V4L2_PIX_FMT_GREY)                                     ? PackedLayout::kGrey
             : (chosen == V4L2_PIX_FMT_YUYV || chosen == V4L2_PIX_FMT_YVYU) ? PackedLayout::kYuyv
                                                                              : PackedLayout::kUyvy;
   if (mjpeg_) {
     stride_ = 0;
     frame_bytes_ = 0;
-    mjpeg_decoder_.configure(width_, height_, /*reserve_file_buffer=*/false);
+    mjpeg_decoder_.configure(width_, height_, /*reserve_file_buffer=*/false, options_.layout);
   } else {
     const size_t row = packed_row_bytes(layout_, width_);
     stride_ = fmt.fmt.pix.bytesperline == 0 ? row : fmt.fmt.pix.bytesperline;
@@ -189,8 +213,10 @@ SourceInfo V4l2Source::configure() {
   info.frame_count = -1;
   info.live = true;
   info.paced = true;
-  info.description = fmt::format("v4l2:{} {} '{}' {} {}x{} @ {:.3g} fps, {} buffers", device_, driver, card,
-                                 fourcc_name(pixel_format_), width_, height_, fps_, buffers_.size());
+  info.layout = options_.layout;
+  info.description = fmt::format("v4l2:{} {} '{}' {} {}x{} @ {:.3g} fps, {} buffers{}", device_, driver, card,
+                                 fourcc_name(pixel_format_), width_, height_, fps_, buffers_.size(),
+                                 options_.layout == FrameLayout::kRgb8 ? ", RGB" : "");
   return info;
 }
 
@@ -236,7 +262,14 @@ FrameStatus V4l2Source::convert(const MappedBuffer& buffer, size_t bytes_used, u
     why = bytes_used == 0 ? reason::kEmptyBuffer : reason::kShortBuffer;
     return FrameStatus::kBadFrame;
   }
-  grey_from_packed(layout_, buffer.data, stride_, dst, width_, height_);
+  if (options_.layout == FrameLayout::kRgb8) {
+    if (!rgb_from_camera(rgb_source_, buffer.data, stride_, nullptr, 0, dst, width_, height_)) {
+      why = reason::kCorruptData;
+      return FrameStatus::kBadFrame;
+    }
+  } else {
+    grey_from_packed(layout_, buffer.data, stride_, dst, width_, height_);
+  }
   why = "";
   return FrameStatus::kOk;
 }

@@ -6,6 +6,9 @@
 // start(): every buffer queued, STREAMON. read(): poll with the timeout ->
 // DQBUF -> luma copied (GREY/YUYV/UYVY) or decoded (MJPEG) into dst -> QBUF the
 // same buffer back. No allocation per frame on the GREY/YUYV/UYVY paths.
+// Colour mode (SourceOptions::layout kRgb8): GREY replicated, YUYV/YVYU/UYVY
+// through cv::cvtColor (COLOR_YUV2RGB_*), MJPEG decoded as RGB; VYUY is not
+// offered (no cvtColor code) and refused when forced.
 // A device that disappears (ENODEV, POLLERR/POLLHUP) gives kDeviceLost once and
 // kEndOfStream after it; stop() then releases everything without failing.
 #pragma once
@@ -66,6 +69,7 @@ class V4l2Source final : public FrameSource {
   int fd_ = -1;
   uint32_t pixel_format_ = 0;
   PackedLayout layout_ = PackedLayout::kGrey;
+  RgbSource rgb_source_ = RgbSource::kNone;  // colour mode, packed formats
   bool mjpeg_ = false;
   int width_ = 0, height_ = 0;
   size_t stride_ = 0;

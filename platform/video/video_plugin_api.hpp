@@ -47,6 +47,10 @@ class VideoReader {
   // rows of info.width bytes, `stride` bytes apart. Reuses one decoded frame
   // buffer; never throws.
   virtual VideoReadStatus read_grey(uint8_t* dst, std::ptrdiff_t stride) noexcept = 0;
+  // The next frame as 8-bit RGB, R first (cvtColor BGR2RGB; grey frames
+  // replicated) into `dst`: info.height rows of 3 * info.width bytes, `stride`
+  // bytes apart. Same buffer reuse and statuses as read_grey(); never throws.
+  virtual VideoReadStatus read_rgb(uint8_t* dst, std::ptrdiff_t stride) noexcept = 0;
   virtual void close() noexcept = 0;
 };
 
@@ -63,7 +67,7 @@ class VideoWriter {
   virtual bool close() noexcept = 0;
 };
 
-inline constexpr uint32_t kVideoPluginAbiVersion = 1;
+inline constexpr uint32_t kVideoPluginAbiVersion = 2;
 
 struct VideoPluginApi {
   uint32_t abi_version;      // kVideoPluginAbiVersion of the plug-in's build

@@ -17,14 +17,21 @@ endif()
 set(HANDCAP_FUZZ_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 
 add_library(handcap_fuzz_subject STATIC
-  # Readers: hand.json, sequence.json, pose CSV.
+  # Readers: hand.json, sequence.json, pose CSV, 2-D keypoints.
+  ${PROJECT_SOURCE_DIR}/engine/io/csv_text.cpp
   ${PROJECT_SOURCE_DIR}/engine/io/hand_json.cpp
   ${PROJECT_SOURCE_DIR}/engine/io/json_fields.cpp
+  ${PROJECT_SOURCE_DIR}/engine/io/keypoint_csv.cpp
   ${PROJECT_SOURCE_DIR}/engine/io/pose_csv.cpp
   ${PROJECT_SOURCE_DIR}/engine/io/sequence_json.cpp
   ${PROJECT_SOURCE_DIR}/engine/io/text_file.cpp
   ${PROJECT_SOURCE_DIR}/engine/model/hand_model.cpp
   ${PROJECT_SOURCE_DIR}/engine/model/pose.cpp
+  # What the pose CSV target draws its rows with: the model rasteriser and kernels.
+  ${PROJECT_SOURCE_DIR}/engine/model/hand_raster.cpp
+  ${PROJECT_SOURCE_DIR}/engine/model/kinematics.cpp
+  ${PROJECT_SOURCE_DIR}/kernels/raster/depth_raster.cpp
+  ${PROJECT_SOURCE_DIR}/kernels/raster/label_raster.cpp
   ${PROJECT_BINARY_DIR}/engine/embedded/hand_default.cpp
   # Frames: header checks, GreyFrameDecoder, GreyDecoder (PNG/JPEG/PNM/BMP),
   # and the frame sources' pattern code.
@@ -35,14 +42,19 @@ add_library(handcap_fuzz_subject STATIC
   ${PROJECT_SOURCE_DIR}/platform/sources/image_decoder.cpp
   ${PROJECT_SOURCE_DIR}/platform/sources/image_header.cpp
   ${PROJECT_SOURCE_DIR}/platform/sources/image_list_source.cpp
+  ${PROJECT_SOURCE_DIR}/platform/sources/frame_budget.cpp
+  # What image_list_source.cpp checks outputs against (same_file) and what
+  # that registers its temporary files with.
+  ${PROJECT_SOURCE_DIR}/platform/files/output_file.cpp
+  ${PROJECT_SOURCE_DIR}/platform/terminal/signals.cpp
   ${PROJECT_SOURCE_DIR}/platform/clock/monotonic_clock.cpp)
 target_include_directories(handcap_fuzz_subject PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(handcap_fuzz_subject PRIVATE -fsanitize=fuzzer-no-link ${HANDCAP_FUZZ_SANITIZE} -g)
 target_link_libraries(handcap_fuzz_subject
-  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt PNG::PNG JPEG::JPEG
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt PNG::PNG JPEG::JPEG opencv_core opencv_imgproc
   PRIVATE handcap_options)
 
-set(HANDCAP_FUZZ_TARGETS hand_json sequence_json pose_csv grey_decoder)
+set(HANDCAP_FUZZ_TARGETS hand_json sequence_json pose_csv keypoint_csv grey_decoder)
 add_custom_target(handcap_fuzzers)
 foreach(name IN LISTS HANDCAP_FUZZ_TARGETS)
   add_executable(fuzz_${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${name}.cpp)

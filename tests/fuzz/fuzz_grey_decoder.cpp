@@ -11,6 +11,9 @@
 //      and is allocated to its last byte (ASan sees any write past it).
 //   3. GreyDecoder into a fixed 32x24 frame: an image of any other size must be
 //      refused before a pixel is written.
+//   4. Steps 2 and 3 into RGB targets (the colour sources' mode): a frame the
+//      grey path decodes must decode as RGB too, and for PNG, PNM and BMP the
+//      grey of the RGB (rgb_to_grey) must be the grey frame.
 //
 // Findings: crashes and sanitizer reports, leaks, hangs, a status/reason pair
 // that breaks the documented contract, or the two paths disagreeing (a frame
@@ -44,16 +47,18 @@ constexpr std::ptrdiff_t kStridePad = 3;
   std::abort();
 }
 
-// A grey destination of w x h with a padded stride, sized to exactly the last
-// pixel of the last row.
+// A destination of w x h pixels of `channels` bytes (1 grey, 3 RGB) with a
+// padded stride, sized to exactly the last pixel of the last row.
 struct Frame {
-  int w, h;
+  int w, h, channels;
   std::ptrdiff_t stride;
   std::vector<uint8_t> bytes;
-  Frame(int width, int height)
-      : w(width), h(height), stride(width + kStridePad),
-        bytes(static_cast<size_t>(stride) * static_cast<size_t>(height - 1) + static_cast<size_t>(width), 0x5a) {}
-  img::GreyTarget target() { return {bytes.data(), w, h, stride}; }
+  Frame(int width, int height, int pixel_bytes = 1)
+      : w(width), h(height), channels(pixel_bytes), stride(pixel_bytes * width + kStridePad),
+        bytes(static_cast<size_t>(stride) * static_cast<size_t>(height - 1) +
+                  static_cast<size_t>(pixel_bytes) * static_cast<size_t>(width),
+              0x5a) {}
+  img::GreyTarget target() { return {bytes.data(), w, h, stride, channels}; }
   const uint8_t* row(int y) const { return bytes.data() + static_cast<std::ptrdiff_t>(y) * stride; }
 };
 
@@ -118,9 +123,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       finding("the decoder sees another size than the header probe", r.reason);
   }
 
-  // 3. The codec into a fixed-size frame (a 32x24 stream meeting this file).
-  {
-    Frame frame(kFixedW, kFixedH);
+  // 3. The codec into a fixed-size frame (a 32x24 stream meeting this file),
+  // grey and RGB.
+  for (const int channels : {1, 3}) {
+    Frame frame(kFixedW, kFixedH, channels);
     const std::vector<uint8_t> before = frame.bytes;
     const img::CodecResult r = reused->decode(data, size, frame.target());
     check_result(r);
@@ -128,6 +134,22 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (r.ok() && other_size) finding("an image of another size decoded into a 32x24 frame");
     if (r.status == img::CodecStatus::kSizeMismatch && frame.bytes != before)
       finding("pixels written before the size was refused");
+  }
+
+  // 4. RGB at the header's size, against the grey frame of step 1.
+  if (have_size) {
+    Frame rgb(header.width, header.height, 3);
+    const img::CodecResult r = reused->decode(data, size, rgb.target());
+    check_result(r);
+    if (source_ok && !r.ok()) finding("the RGB decode refuses a frame the grey path decoded", r.reason);
+    if (source_ok && r.ok() && img::detect_format(data, size) != img::ImageFormat::kJpeg) {
+      std::vector<uint8_t> grey(static_cast<size_t>(rgb.w));
+      for (int y = 0; y < rgb.h; ++y) {
+        img::rgb_to_grey(rgb.row(y), rgb.w, 1, grey.data());
+        if (std::memcmp(grey.data(), source_frame.data() + static_cast<size_t>(y) * rgb.w, grey.size()) != 0)
+          finding("the grey of the RGB decode differs from the grey decode");
+      }
+    }
   }
   return 0;
 }

@@ -16,6 +16,8 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include "engine/model/hand_model.hpp"
+#include "engine/synth/synth.hpp"
 #include "platform/video/video_io.hpp"
 
 namespace handcap::test {
@@ -51,6 +53,34 @@ std::string read_file(const std::string& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+std::string make_sequence(const TempDir& dir, int frames, int width, int height) {
+  synth::SynthOptions so;
+  so.motion.frames = frames;
+  so.motion.seed = 1;
+  so.motion.width = width;
+  so.motion.height = height;
+  const std::string seq = dir.file("seq");
+  synth::write_sequence(seq, default_hand_model(), so);
+  return seq;
+}
+
+const char* handcap_binary() { return HANDCAP_BINARY; }
+
+long long partial_output_size(const std::string& target) {
+  namespace fs = std::filesystem;
+  const fs::path t(target);
+  const std::string prefix = "." + t.stem().string() + ".handcap-";
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(t.has_parent_path() ? t.parent_path() : fs::path("."), ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.compare(0, prefix.size(), prefix) == 0) {
+      const auto size = e.file_size(ec);
+      return ec ? -1 : static_cast<long long>(size);
+    }
+  }
+  return -1;
 }
 
 int run_handcap(const std::string& args, std::string* out, std::string* err) {

@@ -25,6 +25,21 @@ class TempDir {
 void write_file(const std::string& path, const std::string& text);
 std::string read_file(const std::string& path);
 
+// A synthetic sequence folder (formats.md section 4) in `dir`/seq: seed 1,
+// `frames` frames of width x height; returns its path.
+std::string make_sequence(const TempDir& dir, int frames, int width = 320, int height = 240);
+
+// `s` in single quotes for a shell command line (s holds no quote).
+inline std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+// The handcap binary's path, for commands a test builds itself.
+const char* handcap_binary();
+
+// Size of the temporary file a running handcap writes `target` under
+// (platform/files/output_file.hpp: ".STEM.handcap-PID.EXT" beside it);
+// -1 when there is none.
+long long partial_output_size(const std::string& target);
+
 // Runs the handcap binary with arguments (shell-quoted by the caller); returns
 // the exit status and fills stdout/stderr when the pointers are non-null.
 int run_handcap(const std::string& args, std::string* out = nullptr, std::string* err = nullptr);

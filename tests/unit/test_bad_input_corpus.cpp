@@ -1,7 +1,8 @@
 // The bad-input corpus (tests/data/bad/, listed in tests/data/bad/cases.tsv):
-// malformed hand.json, sequence.json and pose CSV files must each be refused
-// with one line naming the file and the reason, by the readers and by the
-// program (exit code 3); bad frames must each give kBadFrame with their reason
+// malformed hand.json, sequence.json, pose CSV and 2-D keypoint files must
+// each be refused with one line naming the file and the reason, by the readers
+// and by the program (`handcap track`, `handcap eval --labels`: exit code 3);
+// bad frames must each give kBadFrame with their reason
 // from the sequence source while the stream goes on, and `handcap track` must
 // write a row for every frame of a sequence with bad frames in it. Also checks
 // that the fuzz seed corpora (tests/fuzz/corpus/) hold valid inputs.
@@ -20,12 +21,14 @@
 
 #include "engine/io/format_error.hpp"
 #include "engine/io/hand_json.hpp"
+#include "engine/io/keypoint_csv.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
 #include "engine/model/hand_model.hpp"
 #include "engine/synth/synth.hpp"
 #include "platform/errors.hpp"
 #include "platform/sources/bad_frame_reasons.hpp"
+#include "platform/image/image_codecs.hpp"
 #include "platform/sources/image_decoder.hpp"
 #include "platform/sources/image_header.hpp"
 #include "platform/sources/image_list_source.hpp"
@@ -42,7 +45,7 @@ const std::string kFuzzSeeds = std::string(HANDCAP_SOURCE_DIR) + "/tests/fuzz/co
 constexpr int kW = 32, kH = 24;  // the frame size of the stream the frame cases meet
 
 struct Case {
-  std::string kind;      // hand_json, sequence_json, pose_csv, frames
+  std::string kind;      // hand_json, sequence_json, pose_csv, keypoint_csv, frames
   std::string path;      // absolute
   std::string relative;  // as listed
   std::string expected;  // message fragment (readers) or the exact reason (frames)
@@ -127,7 +130,7 @@ TEST(BadInputCorpus, ListsEveryFileAndHasEveryKind) {
     // Only the "missing file" cases are absent on purpose.
     EXPECT_EQ(fs::exists(c.path), c.expected != platform::reason::kMissingFile) << c.relative;
   }
-  for (const char* kind : {"hand_json", "sequence_json", "pose_csv", "frames"}) {
+  for (const char* kind : {"hand_json", "sequence_json", "pose_csv", "keypoint_csv", "frames"}) {
     EXPECT_GE(per_kind[kind], 5) << kind;
     for (const auto& name : files_in(kCorpus + "/" + kind))
       EXPECT_TRUE(listed.count(std::string(kind) + "/" + name)) << "not in cases.tsv: " << kind << "/" << name;
@@ -145,6 +148,11 @@ TEST(BadInputCorpus, SequenceJsonReaderRefusesEveryCase) {
 
 TEST(BadInputCorpus, PoseCsvReaderRefusesEveryCase) {
   for (const auto& c : cases_of("pose_csv")) expect_reader_refuses(c, [](const std::string& p) { read_pose_csv(p); });
+}
+
+TEST(BadInputCorpus, KeypointCsvReaderRefusesEveryCase) {
+  for (const auto& c : cases_of("keypoint_csv"))
+    expect_reader_refuses(c, [](const std::string& p) { read_keypoint_csv(p); });
 }
 
 TEST(BadInputCorpus, SequenceSourceReportsEveryBadFrameAndGoesOn) {
@@ -206,6 +214,7 @@ TEST(BadInputCorpus, FuzzSeedCorporaHoldValidInputs) {
       {"hand_json", [](const std::string& p) { read_hand_json(p); }},
       {"sequence_json", [](const std::string& p) { read_sequence_json(p); }},
       {"pose_csv", [](const std::string& p) { read_pose_csv(p); }},
+      {"keypoint_csv", [](const std::string& p) { read_keypoint_csv(p); }},
   };
   for (const auto& r : readers) {
     const auto names = files_in(kFuzzSeeds + "/" + r.dir);
@@ -234,6 +243,17 @@ TEST(BadInputCorpus, FuzzSeedCorporaHoldValidInputs) {
     const char* reason = nullptr;
     EXPECT_EQ(decoder.decode_memory(data, bytes.size(), frame.data(), reason), platform::FrameStatus::kOk)
         << name << ": " << reason;
+    // The same seed as an RGB frame (colour mode); but for JPEG (luma plane
+    // against libjpeg's RGB) its grey is the grey frame.
+    platform::GreyFrameDecoder rgb_decoder;
+    rgb_decoder.configure(h.width, h.height, false, platform::FrameLayout::kRgb8);
+    std::vector<uint8_t> rgb(3 * frame.size()), grey_of_rgb(frame.size());
+    EXPECT_EQ(rgb_decoder.decode_memory(data, bytes.size(), rgb.data(), reason), platform::FrameStatus::kOk)
+        << name << " as RGB: " << reason;
+    platform::image::rgb_to_grey(rgb.data(), h.width, h.height, grey_of_rgb.data());
+    if (platform::image::detect_format(data, bytes.size()) != platform::image::ImageFormat::kJpeg) {
+      EXPECT_EQ(grey_of_rgb, frame) << name << ": the grey of the RGB frame differs from the grey frame";
+    }
   }
 }
 
@@ -283,15 +303,18 @@ TEST(BadInputCorpus, TrackWritesARowForEveryFrameAndAStatusForTheBadOnes) {
 TEST(BadInputCorpus, ProgramExitsWithCodeThreeAndOneLineForEveryMalformedFile) {
   test::TempDir seq;
   write_sequence(seq.path(), 2);
-  auto run = [&](const std::string& args, const Case& c, const std::string& file) {
+  auto expect_refused = [&](const std::string& command, const Case& c, const std::string& file) {
     std::string err;
-    const int code = test::run_handcap("-q track " + args + " --out '" + seq.file("out.csv") + "'", nullptr, &err);
+    const int code = test::run_handcap(command, nullptr, &err);
     EXPECT_EQ(code, exit_code::kInput) << c.relative << ": " << err;
     EXPECT_EQ(count_lines(err), 1) << c.relative << ": " << err;
     const std::string prefix = "error: ";
     EXPECT_EQ(err.rfind(prefix, 0), 0u) << c.relative << ": " << err;
     if (err.size() > prefix.size() && err.back() == '\n')
       expect_one_line_naming(err.substr(prefix.size(), err.size() - prefix.size() - 1), file, c.expected, c.relative);
+  };
+  auto run = [&](const std::string& args, const Case& c, const std::string& file) {
+    expect_refused("-q track " + args + " --out '" + seq.file("out.csv") + "'", c, file);
   };
   for (const auto& c : cases_of("hand_json")) run("'" + seq.path() + "' --hand '" + c.path + "'", c, c.path);
   for (const auto& c : cases_of("pose_csv")) run("'" + seq.path() + "' --init '" + c.path + "'", c, c.path);
@@ -301,4 +324,19 @@ TEST(BadInputCorpus, ProgramExitsWithCodeThreeAndOneLineForEveryMalformedFile) {
     fs::copy_file(c.path, dir.file("sequence.json"));
     run("'" + dir.path() + "'", c, dir.file("sequence.json"));
   }
+  // `handcap eval --labels`: the case as the labels, and as the estimate.
+  const std::string good = seq.file("good_keypoints.csv");
+  test::write_file(good, "frame,kp,u,v\n0,4,10,20\n");
+  auto run_eval = [&](const std::string& labels, const std::string& est, const Case& c) {
+    expect_refused("-q eval --labels '" + labels + "' '" + est + "'", c, c.path);
+  };
+  for (const auto& c : cases_of("keypoint_csv")) {
+    run_eval(c.path, good, c);
+    // As an estimate a file is told apart by its header; one without frame,kp,u,v is read as a pose CSV.
+    if (has_keypoint_csv_header(test::read_file(c.path))) run_eval(good, c.path, c);
+  }
+  // Pose CSV estimates: the keypoint-column cases and one other (the reader is the one track uses above).
+  for (const auto& c : cases_of("pose_csv"))
+    if (c.relative.find("keypoint") != std::string::npos || c.relative == "pose_csv/non_number.csv")
+      run_eval(good, c.path, c);
 }

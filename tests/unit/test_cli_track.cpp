@@ -32,19 +32,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A synthetic sequence folder (formats.md section 4), small frames.
-std::string make_sequence(const test::TempDir& dir, int frames, int width = 320, int height = 240) {
-  synth::SynthOptions so;
-  so.motion.frames = frames;
-  so.motion.seed = 1;
-  so.motion.width = width;
-  so.motion.height = height;
-  const std::string seq = dir.file("seq");
-  synth::write_sequence(seq, default_hand_model(), so);
-  return seq;
-}
-
-std::string quoted(const std::string& s) { return "'" + s + "'"; }
+using test::make_sequence;
+using test::quoted;
 
 int count_lines(const std::string& text) {
   int n = 0;
@@ -216,11 +205,11 @@ void expect_complete_prefix(const std::string& csv, int total, const std::string
   for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(rows[i].frame, static_cast<int>(i)) << what;
 }
 
-TEST(CliFaults, SigintAndSigtermDuringTrackFlushEveryFinishedRowAndExit130) {
+TEST(CliFaults, SigintSigtermAndSighupDuringTrackFlushEveryFinishedRowAndExit130) {
   test::TempDir d;
   constexpr int kFrames = 100;
   const std::string seq = make_sequence(d, kFrames);
-  for (const int sig : {SIGINT, SIGTERM}) {
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP}) {
     for (const bool sequential : {false, true}) {
       const std::string what = std::string(strsignal(sig)) + (sequential ? " sequential" : " pipelined");
       const std::string csv = d.file(std::to_string(sig) + (sequential ? "s" : "p") + ".csv");  // a fresh file each run
@@ -228,8 +217,8 @@ TEST(CliFaults, SigintAndSigtermDuringTrackFlushEveryFinishedRowAndExit130) {
       if (sequential) args.push_back("--sequential");
       test::RunningHandcap p(args, d.file("out"), d.file("err"));
       ASSERT_TRUE(p.started());
-      // Rows reach the file in 4 kB blocks: once one is there, tracking runs.
-      ASSERT_TRUE(test::wait_until([&] { return fs::exists(csv) && fs::file_size(csv) > 0; }, 120)) << what;
+      // Rows reach the run's temporary file in 4 kB blocks: once one is there, tracking runs.
+      ASSERT_TRUE(test::wait_until([&] { return test::partial_output_size(csv) > 0; }, 120)) << what;
       p.signal(sig);
       const int code = p.wait(60);
       ASSERT_NE(code, -1) << what << ": still running 60 s after the signal";

@@ -22,5 +22,8 @@ bool allocation_counting_works();
 void begin_counting_allocations();
 // Stops counting and returns the number of allocations since begin.
 long long end_counting_allocations();
+// Expects `allocations` (from end_counting_allocations) to be 0 when a counter
+// is in effect, naming `what`; otherwise prints a NOTE that nothing was checked.
+void expect_no_allocations(long long allocations, const char* what);
 
 }  // namespace handcap::test

@@ -1,8 +1,10 @@
 // platform/image: PNG/JPEG round trips in grey and colour, the PNG layouts the
 // encoder does not write (palette, alpha, low bit depths, interlacing; written
-// here with libpng), PGM/PPM/BMP, grey conversion equal to cvtColor, statuses
+// here with libpng), CMYK JPEG (written with libjpeg), PGM/PPM/BMP (1/4/8-bit
+// colour palettes too), grey conversion equal to cvtColor, statuses
 // (never a crash or an exception) for corrupt and cut data, the allocation-free
-// PNG path, and the video plug-in's loader and its failure messages.
+// PNG path, and the video plug-in's loader and its failure messages. Every
+// decode is also checked into an RGB target (the colour sources' mode).
 #include <gtest/gtest.h>
 
 #include <csetjmp>
@@ -14,6 +16,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <png.h>
+// jpeglib.h needs FILE and size_t first.
+#include <cstdio>
+#include <jpeglib.h>
 
 #include "platform/errors.hpp"
 #include "platform/image/image_codecs.hpp"
@@ -51,21 +56,25 @@ cv::Mat bgr_to_grey(const cv::Mat& bgr) {
   return grey;
 }
 
-// Decodes into a fresh w x h frame whose rows are padded by 7 bytes of 0xA5
-// (the padding must survive: decoders honour the stride).
+// Decodes into a fresh w x h frame of `channels` bytes a pixel whose rows are
+// padded by 7 bytes of 0xA5 (the padding must survive: decoders honour the
+// stride).
 struct Decoded {
   CodecResult result;
-  cv::Mat grey;  // w x h view into `padded`
+  cv::Mat grey;  // w x h view into `padded` (channels 1)
+  cv::Mat rgb;   // w x h CV_8UC3 view into `padded`, R first (channels 3)
   cv::Mat padded;
   bool padding_intact = true;
 };
 
-Decoded decode(GreyDecoder& decoder, const std::vector<uint8_t>& bytes, int w, int h) {
+Decoded decode(GreyDecoder& decoder, const std::vector<uint8_t>& bytes, int w, int h, int channels = 1) {
   Decoded d;
-  d.padded = cv::Mat(h, w + 7, CV_8UC1, cv::Scalar(0xa5));
-  d.result = decoder.decode(bytes.data(), bytes.size(), {d.padded.data, w, h, w + 7});
-  d.grey = d.padded(cv::Rect(0, 0, w, h));
-  const cv::Mat pad = d.padded(cv::Rect(w, 0, 7, h));
+  const int row = w * channels;
+  d.padded = cv::Mat(h, row + 7, CV_8UC1, cv::Scalar(0xa5));
+  d.result = decoder.decode(bytes.data(), bytes.size(), {d.padded.data, w, h, row + 7, channels});
+  if (channels == 1) d.grey = d.padded(cv::Rect(0, 0, w, h));
+  if (channels == 3) d.rgb = cv::Mat(h, w, CV_8UC3, d.padded.data, d.padded.step[0]);
+  const cv::Mat pad = d.padded(cv::Rect(row, 0, 7, h));
   d.padding_intact = cv::countNonZero(pad != 0xa5) == 0;
   return d;
 }
@@ -73,6 +82,24 @@ Decoded decode(GreyDecoder& decoder, const std::vector<uint8_t>& bytes, int w, i
 Decoded decode(const std::vector<uint8_t>& bytes, int w, int h) {
   GreyDecoder decoder;
   return decode(decoder, bytes, w, h);
+}
+
+Decoded decode_rgb(GreyDecoder& decoder, const std::vector<uint8_t>& bytes, int w, int h) {
+  return decode(decoder, bytes, w, h, 3);
+}
+
+// rgb_to_grey() of an RGB Mat (any stride).
+cv::Mat grey_of_rgb(const cv::Mat& rgb) {
+  const cv::Mat packed = rgb.clone();
+  cv::Mat grey(rgb.rows, rgb.cols, CV_8UC1);
+  rgb_to_grey(packed.data, rgb.cols, rgb.rows, grey.data);
+  return grey;
+}
+
+cv::Mat converted(const cv::Mat& m, int code) {
+  cv::Mat out;
+  cv::cvtColor(m, out, code);
+  return out;
 }
 
 std::vector<uint8_t> to_bytes(const std::string& s) { return {s.begin(), s.end()}; }
@@ -134,6 +161,35 @@ std::vector<uint8_t> raw_png(const RawPng& p) {
   return out;
 }
 
+// A 4-component (CMYK) JPEG of `cmyk` (w x h x 4 bytes), written with libjpeg
+// directly (the product's encoder writes grey and colour only); libjpeg marks
+// it with an Adobe segment, as Photoshop's CMYK files are.
+std::vector<uint8_t> cmyk_jpeg(const std::vector<uint8_t>& cmyk, int w, int h) {
+  jpeg_compress_struct c{};
+  jpeg_error_mgr err{};
+  c.err = jpeg_std_error(&err);
+  jpeg_create_compress(&c);
+  unsigned char* buffer = nullptr;
+  unsigned long size = 0;
+  jpeg_mem_dest(&c, &buffer, &size);
+  c.image_width = static_cast<JDIMENSION>(w);
+  c.image_height = static_cast<JDIMENSION>(h);
+  c.input_components = 4;
+  c.in_color_space = JCS_CMYK;
+  jpeg_set_defaults(&c);
+  jpeg_set_quality(&c, 100, TRUE);
+  jpeg_start_compress(&c, TRUE);
+  while (c.next_scanline < c.image_height) {
+    JSAMPROW row = const_cast<JSAMPROW>(cmyk.data() + static_cast<size_t>(c.next_scanline) * 4 * w);
+    jpeg_write_scanlines(&c, &row, 1);
+  }
+  jpeg_finish_compress(&c);
+  jpeg_destroy_compress(&c);
+  std::vector<uint8_t> out(buffer, buffer + size);
+  std::free(buffer);
+  return out;
+}
+
 // Rows of a Mat as PNG sample rows (8-bit channels, BGR swapped to RGB).
 std::vector<std::vector<uint8_t>> png_rows(const cv::Mat& m) {
   std::vector<std::vector<uint8_t>> rows;
@@ -164,6 +220,22 @@ TEST(PlatformImage, GreyConversionIsCvtColorForEveryColour) {
   EXPECT_EQ(mismatches, 0);
 }
 
+TEST(PlatformImage, RgbToGreyIsGreyOfForEveryColour) {
+  // All 2^24 colours, R first: the consumers' helper against the decoders' formula.
+  std::vector<uint8_t> rgb(size_t{3} << 24);
+  for (size_t i = 0; i < (size_t{1} << 24); ++i) {
+    rgb[3 * i] = static_cast<uint8_t>(i);
+    rgb[3 * i + 1] = static_cast<uint8_t>(i >> 8);
+    rgb[3 * i + 2] = static_cast<uint8_t>(i >> 16);
+  }
+  std::vector<uint8_t> grey(size_t{1} << 24, 0);
+  rgb_to_grey(rgb.data(), 4096, 4096, grey.data());
+  long long mismatches = 0;
+  for (size_t i = 0; i < (size_t{1} << 24); ++i)
+    mismatches += detail::grey_of(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]) != grey[i];
+  EXPECT_EQ(mismatches, 0);
+}
+
 TEST(PlatformImage, PngGreyRoundTripIsExactAtEveryLevel) {
   const cv::Mat grey = noise_image(37, 23, CV_8UC1, 1);
   for (const PngWriteOptions o : {PngWriteOptions{0, false}, PngWriteOptions{3, false}, PngWriteOptions{9, false},
@@ -186,6 +258,12 @@ TEST(PlatformImage, PngColourDecodesToTheCvtColorGrey) {
   const Decoded d = decode(png, 41, 19);
   ASSERT_TRUE(d.result.ok()) << d.result.reason;
   EXPECT_TRUE(equal(d.grey, bgr_to_grey(bgr)));
+  GreyDecoder decoder;
+  const Decoded c = decode_rgb(decoder, png, 41, 19);
+  ASSERT_TRUE(c.result.ok()) << c.result.reason;
+  EXPECT_TRUE(equal(c.rgb, converted(bgr, cv::COLOR_BGR2RGB)));
+  EXPECT_TRUE(c.padding_intact);
+  EXPECT_TRUE(equal(grey_of_rgb(c.rgb), d.grey));
   // kRgb8 of the channel-swapped image is the same file.
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
@@ -203,12 +281,21 @@ TEST(PlatformImage, PngPaletteAlphaLowDepthAndInterlacedLayouts) {
   const cv::Mat grey = noise_image(w, h, CV_8UC1, 4);
   GreyDecoder decoder;
   decoder.configure(w);
-  auto check = [&](const RawPng& p, const cv::Mat& expected, const char* what) {
-    const Decoded d = decode(decoder, raw_png(p), w, h);
+  // Grey and RGB decodes of one file; `expected_rgb` empty: the grey replicated.
+  auto check = [&](const RawPng& p, const cv::Mat& expected, const char* what, const cv::Mat& expected_rgb = {}) {
+    const std::vector<uint8_t> png = raw_png(p);
+    const Decoded d = decode(decoder, png, w, h);
     ASSERT_TRUE(d.result.ok()) << what << ": " << d.result.reason;
     EXPECT_TRUE(equal(d.grey, expected)) << what << ": max difference " << max_difference(d.grey, expected);
     EXPECT_TRUE(d.padding_intact) << what;
+    const Decoded c = decode_rgb(decoder, png, w, h);
+    ASSERT_TRUE(c.result.ok()) << what << " as RGB: " << c.result.reason;
+    const cv::Mat rgb = expected_rgb.empty() ? converted(expected, cv::COLOR_GRAY2RGB) : expected_rgb;
+    EXPECT_TRUE(equal(c.rgb, rgb)) << what << " as RGB: max difference " << max_difference(c.rgb, rgb);
+    EXPECT_TRUE(c.padding_intact) << what << " as RGB";
+    EXPECT_TRUE(equal(grey_of_rgb(c.rgb), expected)) << what << ": grey of the RGB is the grey decode";
   };
+  const cv::Mat bgr_as_rgb = converted(bgr, cv::COLOR_BGR2RGB);
   for (const bool interlaced : {false, true}) {
     SCOPED_TRACE(interlaced ? "Adam7 interlaced" : "not interlaced");
     RawPng p;
@@ -221,7 +308,7 @@ TEST(PlatformImage, PngPaletteAlphaLowDepthAndInterlacedLayouts) {
 
     p.colour_type = PNG_COLOR_TYPE_RGB;
     p.rows = png_rows(bgr);
-    check(p, expected_colour, "RGB");
+    check(p, expected_colour, "RGB", bgr_as_rgb);
 
     cv::Mat bgra;
     cv::cvtColor(bgr, bgra, cv::COLOR_BGR2BGRA);
@@ -229,7 +316,7 @@ TEST(PlatformImage, PngPaletteAlphaLowDepthAndInterlacedLayouts) {
       for (int x = 0; x < w; ++x) bgra.at<cv::Vec4b>(y, x)[3] = static_cast<uint8_t>(x * 9 + y);  // ignored
     p.colour_type = PNG_COLOR_TYPE_RGB_ALPHA;
     p.rows = png_rows(bgra);
-    check(p, expected_colour, "RGBA (alpha ignored)");
+    check(p, expected_colour, "RGBA (alpha ignored)", bgr_as_rgb);
 
     p.colour_type = PNG_COLOR_TYPE_GRAY_ALPHA;
     p.rows.clear();
@@ -248,7 +335,7 @@ TEST(PlatformImage, PngPaletteAlphaLowDepthAndInterlacedLayouts) {
       p.palette.push_back({static_cast<png_byte>(i * 16), static_cast<png_byte>(255 - i * 11), static_cast<png_byte>(i * i)});
     p.trns = {0, 128, 255};
     p.rows.clear();
-    cv::Mat expected_palette(h, w, CV_8UC1);
+    cv::Mat expected_palette(h, w, CV_8UC1), expected_palette_rgb(h, w, CV_8UC3);
     for (int y = 0; y < h; ++y) {
       std::vector<uint8_t> row((w + 1) / 2, 0);
       for (int x = 0; x < w; ++x) {
@@ -256,10 +343,11 @@ TEST(PlatformImage, PngPaletteAlphaLowDepthAndInterlacedLayouts) {
         row[x / 2] |= static_cast<uint8_t>(x % 2 ? index : index << 4);
         const png_color& c = p.palette[index];
         expected_palette.at<uint8_t>(y, x) = detail::grey_of(c.red, c.green, c.blue);
+        expected_palette_rgb.at<cv::Vec3b>(y, x) = cv::Vec3b(c.red, c.green, c.blue);
       }
       p.rows.push_back(row);
     }
-    check(p, expected_palette, "4-bit palette with tRNS");
+    check(p, expected_palette, "4-bit palette with tRNS", expected_palette_rgb);
     p.palette.clear();
     p.trns.clear();
 
@@ -315,6 +403,18 @@ TEST(PlatformImage, JpegRoundTripsInGreyAndColour) {
     const Decoded c = decode(encode_jpeg(bgr, {quality}), w, h);
     ASSERT_TRUE(c.result.ok()) << c.result.reason;
     EXPECT_LE(max_difference(c.grey, grey), quality == 100 ? 2 : 4) << "colour, quality " << quality;
+    // As RGB: a grey file replicates the grey decode; a colour file is libjpeg's
+    // RGB, near the encoded colours, and its grey within a level of the luma plane.
+    GreyDecoder decoder;
+    const Decoded gr = decode_rgb(decoder, from_grey, w, h);
+    ASSERT_TRUE(gr.result.ok()) << gr.result.reason;
+    EXPECT_TRUE(equal(gr.rgb, converted(g.grey, cv::COLOR_GRAY2RGB))) << "grey file as RGB, quality " << quality;
+    const Decoded cr = decode_rgb(decoder, encode_jpeg(bgr, {quality}), w, h);
+    ASSERT_TRUE(cr.result.ok()) << cr.result.reason;
+    EXPECT_TRUE(cr.padding_intact);
+    EXPECT_LE(max_difference(cr.rgb, converted(bgr, cv::COLOR_BGR2RGB)), quality == 100 ? 3 : 8)
+        << "colour as RGB, quality " << quality;
+    EXPECT_LE(max_difference(grey_of_rgb(cr.rgb), c.grey), 1) << "grey of the RGB, quality " << quality;
   }
   // Lower quality, smaller file; RGB input of the swapped image is the same file.
   EXPECT_LT(encode_jpeg(bgr, {50}).size(), encode_jpeg(bgr, {100}).size());
@@ -338,6 +438,32 @@ TEST(PlatformImage, JpegRoundTripsInGreyAndColour) {
   EXPECT_TRUE(equal(first.grey, again.grey));
 }
 
+TEST(PlatformImage, CmykJpegDecodesToGreyAndRgbAlike) {
+  const int w = 24, h = 16;
+  std::vector<uint8_t> cmyk(static_cast<size_t>(4 * w * h));
+  cv::Mat expected_rgb(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      uint8_t* p = &cmyk[4 * (static_cast<size_t>(y) * w + x)];
+      p[0] = static_cast<uint8_t>(250 - 4 * x);  // inverted: 255 is no ink
+      p[1] = static_cast<uint8_t>(120 + 5 * y);
+      p[2] = static_cast<uint8_t>(200 - 2 * x - y);
+      p[3] = static_cast<uint8_t>(230 - y);
+      for (int c = 0; c < 3; ++c)  // R = K - (255 - C) K / 256
+        expected_rgb.at<cv::Vec3b>(y, x)[c] = static_cast<uint8_t>(p[3] - ((255 - p[c]) * p[3] >> 8));
+    }
+  const std::vector<uint8_t> jpeg = cmyk_jpeg(cmyk, w, h);
+  GreyDecoder decoder;
+  const Decoded grey = decode(decoder, jpeg, w, h);
+  ASSERT_TRUE(grey.result.ok()) << grey.result.reason;
+  const Decoded rgb = decode_rgb(decoder, jpeg, w, h);
+  ASSERT_TRUE(rgb.result.ok()) << rgb.result.reason;
+  EXPECT_TRUE(rgb.padding_intact);
+  EXPECT_LE(max_difference(rgb.rgb, expected_rgb), 3) << "quality 100 keeps the inks within a few levels";
+  // Both modes convert the same decoded CMYK rows: the grey of the RGB is the grey decode.
+  EXPECT_TRUE(equal(grey_of_rgb(rgb.rgb), grey.grey));
+}
+
 TEST(PlatformImage, PnmAndBmpDecode) {
   const int w = 37, h = 13;  // odd width: BMP rows carry padding
   const cv::Mat grey = noise_image(w, h, CV_8UC1, 6);
@@ -349,7 +475,70 @@ TEST(PlatformImage, PnmAndBmpDecode) {
     const char* name;
     std::string bytes;
     cv::Mat expected;
+    cv::Mat expected_rgb;  // empty: `expected` replicated
   };
+  const cv::Mat bgr_as_rgb = converted(bgr, cv::COLOR_BGR2RGB);
+  // An 8-bit BMP whose palette holds colours (blue, green, red entries after the headers).
+  std::string bmp_colour_palette = test::encode_bmp(grey);
+  cv::Mat expected_palette(h, w, CV_8UC1), expected_palette_rgb(h, w, CV_8UC3);
+  const auto palette_colour = [](int i) {
+    return cv::Vec3b(static_cast<uint8_t>(i), static_cast<uint8_t>(255 - i), static_cast<uint8_t>(i * 7));
+  };
+  for (int i = 0; i < 256; ++i) {
+    const cv::Vec3b c = palette_colour(i);  // R, G, B
+    bmp_colour_palette[54 + 4 * i] = static_cast<char>(c[2]);
+    bmp_colour_palette[54 + 4 * i + 1] = static_cast<char>(c[1]);
+    bmp_colour_palette[54 + 4 * i + 2] = static_cast<char>(c[0]);
+  }
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const cv::Vec3b c = palette_colour(grey.at<uint8_t>(y, x));
+      expected_palette_rgb.at<cv::Vec3b>(y, x) = c;
+      expected_palette.at<uint8_t>(y, x) = detail::grey_of(c[0], c[1], c[2]);
+    }
+  // 1- and 4-bit BMPs (bottom-up, rows padded to 4 bytes) with colour palettes.
+  const auto indexed_bmp = [&](uint32_t bpp, cv::Mat& grey_out, cv::Mat& rgb_out) {
+    const uint32_t colours = 1u << bpp, row_bytes = (static_cast<uint32_t>(w) * bpp + 31) / 32 * 4;
+    const uint32_t offset = 14 + 40 + 4 * colours;
+    std::string s = "BM";
+    test::put_le(s, offset + row_bytes * h, 4);
+    test::put_le(s, 0, 4);
+    test::put_le(s, offset, 4);
+    // BITMAPINFOHEADER: size, width, height, planes, bpp, BI_RGB; image bytes,
+    // resolution x and y, colours used, colours important.
+    for (const auto& [v, bytes] : std::vector<std::pair<uint32_t, int>>{
+             {40, 4}, {w, 4}, {h, 4}, {1, 2}, {bpp, 2}, {0, 4},
+             {row_bytes * h, 4}, {2835, 4}, {2835, 4}, {colours, 4}, {0, 4}})
+      test::put_le(s, v, bytes);
+    for (uint32_t i = 0; i < colours; ++i) {  // blue, green, red, reserved
+      const cv::Vec3b c = palette_colour(static_cast<int>(i * 37 + 11));
+      test::put_le(s, c[2] | (c[1] << 8) | (c[0] << 16), 4);
+    }
+    grey_out.create(h, w, CV_8UC1);
+    rgb_out.create(h, w, CV_8UC3);
+    for (int r = 0; r < h; ++r) {
+      const int y = h - 1 - r;
+      std::string row(row_bytes, '\0');
+      for (int x = 0; x < w; ++x) {
+        const uint32_t index = (grey.at<uint8_t>(y, x) + x) % colours;
+        const uint32_t bit = static_cast<uint32_t>(x) * bpp;
+        row[bit / 8] = static_cast<char>(row[bit / 8] | (index << (8 - bpp - bit % 8)));
+        const cv::Vec3b c = palette_colour(static_cast<int>(index * 37 + 11));
+        rgb_out.at<cv::Vec3b>(y, x) = c;
+        grey_out.at<uint8_t>(y, x) = detail::grey_of(c[0], c[1], c[2]);
+      }
+      s += row;
+    }
+    return s;
+  };
+  cv::Mat grey_1, rgb_1, grey_4, rgb_4;
+  const std::string bmp_1 = indexed_bmp(1, grey_1, rgb_1), bmp_4 = indexed_bmp(4, grey_4, rgb_4);
+  std::string p6_maxval_15 = "P6\n37 13\n15\n";
+  cv::Mat expected_rgb_15(h, w, CV_8UC3);
+  for (int i = 0; i < 3 * w * h; ++i) {
+    p6_maxval_15.push_back(static_cast<char>(bgr.data[i] % 16));
+    expected_rgb_15.data[i] = static_cast<uint8_t>(std::min(255, (bgr.data[i] % 16 * 255 + 7) / 15));
+  }
   std::string p5_maxval_15 = "P5\n# a comment\n37 13\n15\n";
   cv::Mat expected_15(h, w, CV_8UC1);
   for (int i = 0; i < w * h; ++i) {
@@ -368,14 +557,19 @@ TEST(PlatformImage, PnmAndBmpDecode) {
     p4 += row;
   }
   const std::vector<Case> cases = {
-      {"P5", test::encode_pnm(grey), grey},
-      {"P6", test::encode_pnm(bgr), expected},
-      {"P5 maxval 15 (scaled)", p5_maxval_15, expected_15},
-      {"P4 bitmap", p4, expected_bits},
-      {"BMP 8-bit palette", test::encode_bmp(grey), grey},
-      {"BMP 24-bit", test::encode_bmp(bgr), expected},
-      {"BMP 24-bit top-down", test::encode_bmp(bgr, true), expected},
-      {"BMP 32-bit", test::encode_bmp(bgra), expected},
+      {"P5", test::encode_pnm(grey), grey, {}},
+      {"P6", test::encode_pnm(bgr), expected, bgr_as_rgb},
+      {"P5 maxval 15 (scaled)", p5_maxval_15, expected_15, {}},
+      {"P6 maxval 15 (scaled)", p6_maxval_15, bgr_to_grey(converted(expected_rgb_15, cv::COLOR_RGB2BGR)),
+       expected_rgb_15},
+      {"P4 bitmap", p4, expected_bits, {}},
+      {"BMP 8-bit palette", test::encode_bmp(grey), grey, {}},
+      {"BMP 8-bit colour palette", bmp_colour_palette, expected_palette, expected_palette_rgb},
+      {"BMP 1-bit colour palette", bmp_1, grey_1, rgb_1},
+      {"BMP 4-bit colour palette", bmp_4, grey_4, rgb_4},
+      {"BMP 24-bit", test::encode_bmp(bgr), expected, bgr_as_rgb},
+      {"BMP 24-bit top-down", test::encode_bmp(bgr, true), expected, bgr_as_rgb},
+      {"BMP 32-bit", test::encode_bmp(bgra), expected, bgr_as_rgb},
   };
   GreyDecoder decoder;
   for (const Case& c : cases) {
@@ -383,6 +577,12 @@ TEST(PlatformImage, PnmAndBmpDecode) {
     ASSERT_TRUE(d.result.ok()) << c.name << ": " << d.result.reason;
     EXPECT_TRUE(equal(d.grey, c.expected)) << c.name << ": max difference " << max_difference(d.grey, c.expected);
     EXPECT_TRUE(d.padding_intact) << c.name;
+    const Decoded r = decode_rgb(decoder, to_bytes(c.bytes), w, h);
+    ASSERT_TRUE(r.result.ok()) << c.name << " as RGB: " << r.result.reason;
+    const cv::Mat rgb = c.expected_rgb.empty() ? converted(c.expected, cv::COLOR_GRAY2RGB) : c.expected_rgb;
+    EXPECT_TRUE(equal(r.rgb, rgb)) << c.name << " as RGB: max difference " << max_difference(r.rgb, rgb);
+    EXPECT_TRUE(r.padding_intact) << c.name << " as RGB";
+    EXPECT_TRUE(equal(grey_of_rgb(r.rgb), d.grey)) << c.name << ": grey of the RGB is the grey decode";
   }
   // Layouts not read: ASCII PNM, RLE and 16-bit BMP, 16-bit PNM.
   std::string rle = test::encode_bmp(grey);
@@ -396,6 +596,23 @@ TEST(PlatformImage, PnmAndBmpDecode) {
            {"16-bit PGM", "P5\n37 13\n65535\n" + std::string(w * h * 2, '\x01')}}) {
     EXPECT_EQ(decode(decoder, to_bytes(bytes), w, h).result.status, CodecStatus::kUnsupported) << name;
   }
+}
+
+TEST(PlatformImage, JpegWithCorruptScanDataIsCorruptNotAFrame) {
+  // libjpeg decodes a scan cut short (an end-of-image marker in the middle of
+  // the entropy-coded data) into grey blocks with a warning only.
+  const int w = 64, h = 48;
+  const std::vector<uint8_t> good = encode_jpeg(smooth_bgr(w, h));
+  size_t sos = 0;
+  for (size_t i = 0; i + 1 < good.size(); ++i)
+    if (good[i] == 0xff && good[i + 1] == 0xda) sos = i;
+  ASSERT_GT(sos, 0u);
+  std::vector<uint8_t> cut(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(sos + (good.size() - sos) / 3));
+  cut.push_back(0xff);
+  cut.push_back(0xd9);
+  const Decoded d = decode(cut, w, h);
+  EXPECT_EQ(d.result.status, CodecStatus::kCorruptData) << (d.result.reason ? d.result.reason : "");
+  EXPECT_TRUE(decode(good, w, h).result.ok());
 }
 
 TEST(PlatformImage, CorruptAndCutDataGiveAStatusNeverACrash) {
@@ -413,11 +630,14 @@ TEST(PlatformImage, CorruptAndCutDataGiveAStatusNeverACrash) {
   std::mt19937 rng(11);
   for (const auto& [name, good] : files) {
     ASSERT_TRUE(decode(decoder, good, w, h).result.ok()) << name;
-    // Every cut: a cut PNG, BMP or PPM is corrupt; libjpeg fills a cut scan
-    // (a warning, as OpenCV's decoder did) but a cut header fails.
+    // Every cut: a cut PNG, BMP or PPM is corrupt; a cut JPEG fails in the
+    // header or is refused for its cut scan (a libjpeg warning).
     for (size_t n = 1; n < good.size(); n += (n < 64 ? 1 : 7)) {
       const std::vector<uint8_t> cut(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(n));
       const CodecResult r = decode(decoder, cut, w, h).result;
+      const Decoded as_rgb = decode_rgb(decoder, cut, w, h);
+      EXPECT_EQ(as_rgb.result.status, r.status) << name << " cut at " << n << " as RGB: " << as_rgb.result.reason;
+      EXPECT_TRUE(as_rgb.padding_intact) << name << " cut at " << n << " as RGB";
       // (A cut inside the signature is no longer recognisable at all.)
       if (std::string(name) != "JPEG") {
         EXPECT_TRUE(r.status == CodecStatus::kCorruptData || (n < 8 && r.status == CodecStatus::kNotAnImage))
@@ -441,6 +661,16 @@ TEST(PlatformImage, CorruptAndCutDataGiveAStatusNeverACrash) {
   const std::vector<uint8_t> png = encode_png(bgr);
   EXPECT_EQ(decoder.decode(png.data(), png.size(), {frame.data(), w, h, w - 1}).status, CodecStatus::kBadArgument)
       << "stride below the width";
+  std::vector<uint8_t> rgb(3 * frame.size());
+  EXPECT_EQ(decoder.decode(png.data(), png.size(), {rgb.data(), w, h, 3 * w - 1, 3}).status, CodecStatus::kBadArgument)
+      << "RGB stride below three times the width";
+  EXPECT_EQ(decoder.decode(png.data(), png.size(), {rgb.data(), w, h, 3 * w, 2}).status, CodecStatus::kBadArgument)
+      << "2 channels";
+  EXPECT_TRUE(decoder.decode(png.data(), png.size(), {rgb.data(), w, h, 3 * w, 3}).ok());
+  // A size mismatch writes nothing in RGB either.
+  const Decoded other = decode(decoder, png, w + 1, h, 3);
+  EXPECT_EQ(other.result.status, CodecStatus::kSizeMismatch);
+  EXPECT_EQ(cv::countNonZero(other.padded != 0xa5), 0) << "nothing written";
 }
 
 TEST(PlatformImage, PngDecodingAllocatesNothingAfterConfigure) {
@@ -449,18 +679,25 @@ TEST(PlatformImage, PngDecodingAllocatesNothingAfterConfigure) {
   const std::vector<uint8_t> colour = encode_png(smooth_bgr(w, h));
   GreyDecoder decoder;
   decoder.configure(w);
-  std::vector<uint8_t> frame(static_cast<size_t>(w) * h);
+  std::vector<uint8_t> frame(static_cast<size_t>(w) * h), rgb_frame(3 * frame.size());
   const GreyTarget target{frame.data(), w, h, w};
+  const GreyTarget rgb_target{rgb_frame.data(), w, h, 3 * w, 3};
   ASSERT_TRUE(decoder.decode(grey.data(), grey.size(), target).ok());
   EXPECT_EQ(decoder.last_png_heap_bytes(), 0u) << "libpng's state fits the arena";
   ASSERT_TRUE(decoder.decode(colour.data(), colour.size(), target).ok());
   EXPECT_EQ(decoder.last_png_heap_bytes(), 0u);
+  for (const auto* png : {&grey, &colour}) {
+    ASSERT_TRUE(decoder.decode(png->data(), png->size(), rgb_target).ok());
+    EXPECT_EQ(decoder.last_png_heap_bytes(), 0u) << "RGB";
+  }
   const bool counting = test::allocation_counting_works();
   test::begin_counting_allocations();
   bool ok = true;
   for (int i = 0; i < 5; ++i) {
     ok &= decoder.decode(grey.data(), grey.size(), target).ok();
     ok &= decoder.decode(colour.data(), colour.size(), target).ok();
+    ok &= decoder.decode(grey.data(), grey.size(), rgb_target).ok();
+    ok &= decoder.decode(colour.data(), colour.size(), rgb_target).ok();
   }
   const long long allocations = test::end_counting_allocations();
   EXPECT_TRUE(ok);

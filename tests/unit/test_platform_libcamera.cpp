@@ -3,7 +3,10 @@
 // the real libcamera backend on this machine, which has no camera.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <array>
 #include <mutex>
@@ -17,6 +20,7 @@
 #include "platform/libcamera/libcamera_backend.hpp"
 #endif
 #include "tests/unit/test_platform_alloc.hpp"
+#include "tests/unit/test_yuv.hpp"
 
 using namespace handcap;
 using namespace handcap::platform;
@@ -26,6 +30,9 @@ using camera::CompletedBuffer;
 namespace {
 
 uint8_t luma(int x, int y, long long frame) { return static_cast<uint8_t>(x * 7 + y * 3 + frame * 11 + 5); }
+// Chroma of the 2x2 (NV12) or 2x1 (YUYV) block at (cx, cy), far apart from each other.
+uint8_t chroma_u(int cx, int cy, long long frame) { return static_cast<uint8_t>(200 - cx * 5 - cy - frame); }
+uint8_t chroma_v(int cx, int cy, long long frame) { return static_cast<uint8_t>(40 + cx * 3 + cy * 2 + frame); }
 
 // FIFO of buffer indices with fixed capacity: the fake's bookkeeping must not
 // allocate inside the tests' allocation-counting windows (std::deque would).
@@ -73,7 +80,7 @@ class FakeCameraBackend final : public camera::CameraBackend {
       : shared_(std::move(shared)), format_(format), buffer_count_(buffers) {}
 
   camera::StreamSetup configure(const std::string& which, int width, int height, double fps, int,
-                                const std::string&) override {
+                                const std::string&, FrameLayout layout) override {
     if (which == "absent") throw DeviceError("libcamera:absent: no such camera (found: fake0)");
     ++shared_->configures;
     camera::StreamSetup s;
@@ -87,6 +94,17 @@ class FakeCameraBackend final : public camera::CameraBackend {
     s.description = "fake0, Fake Sensor";
     // NV12: the plane-0 length is the Y plane only; the chroma follows in the same dmabuf.
     planes_.assign(static_cast<size_t>(buffer_count_), std::vector<uint8_t>(s.stride * s.height, 0xee));
+    chroma_planes_.clear();
+    if (layout == FrameLayout::kRgb8) {
+      s.rgb = format_ == camera::PlaneFormat::kGrey   ? RgbSource::kNv12
+              : format_ == camera::PlaneFormat::kYuyv ? RgbSource::kYuyv
+                                                      : RgbSource::kNone;
+      if (s.rgb == RgbSource::kNv12) {
+        s.chroma_stride = s.stride;
+        const size_t chroma_bytes = s.chroma_stride * static_cast<size_t>(s.height / 2) - chroma_cut;
+        chroma_planes_.assign(static_cast<size_t>(buffer_count_), std::vector<uint8_t>(chroma_bytes, 0xee));
+      }
+    }
     setup_ = s;
     return s;
   }
@@ -94,6 +112,11 @@ class FakeCameraBackend final : public camera::CameraBackend {
     if (buffer < 0 || buffer >= buffer_count_) return nullptr;
     *length = planes_[static_cast<size_t>(buffer)].size();
     return planes_[static_cast<size_t>(buffer)].data();
+  }
+  const uint8_t* chroma(int buffer, size_t* length) const noexcept override {
+    if (buffer < 0 || static_cast<size_t>(buffer) >= chroma_planes_.size()) return nullptr;
+    *length = chroma_planes_[static_cast<size_t>(buffer)].size();
+    return chroma_planes_[static_cast<size_t>(buffer)].data();
   }
   void start(camera::CameraListener* listener) override {
     std::lock_guard lock(shared_->mutex);
@@ -131,6 +154,7 @@ class FakeCameraBackend final : public camera::CameraBackend {
       listener = shared_->listener;
     }
     auto& p = planes_[static_cast<size_t>(buffer)];
+    const bool colour = setup_.rgb != RgbSource::kNone;
     for (int y = 0; y < setup_.height; ++y) {
       uint8_t* row = p.data() + static_cast<size_t>(y) * setup_.stride;
       for (int x = 0; x < setup_.width; ++x) {
@@ -138,9 +162,19 @@ class FakeCameraBackend final : public camera::CameraBackend {
           row[x] = luma(x, y, frame);
         } else {
           row[2 * x] = luma(x, y, frame);
-          row[2 * x + 1] = 0x80;
+          row[2 * x + 1] = !colour ? 0x80 : x % 2 == 0 ? chroma_u(x / 2, y, frame) : chroma_v(x / 2, y, frame);
         }
       }
+    }
+    if (!chroma_planes_.empty()) {  // NV12: U, V pairs per 2x2 block
+      auto& c = chroma_planes_[static_cast<size_t>(buffer)];
+      for (int cy = 0; cy < setup_.height / 2; ++cy)
+        for (int cx = 0; cx < setup_.width / 2; ++cx) {
+          const size_t at = static_cast<size_t>(cy) * setup_.chroma_stride + 2 * static_cast<size_t>(cx);
+          if (at + 1 >= c.size()) continue;  // a cut chroma plane (chroma_cut)
+          c[at] = chroma_u(cx, cy, frame);
+          c[at + 1] = chroma_v(cx, cy, frame);
+        }
     }
     listener->on_buffer_complete(
         {buffer, status, steady_now_ns(), static_cast<uint32_t>(frame), bytes == SIZE_MAX ? p.size() : bytes});
@@ -156,12 +190,16 @@ class FakeCameraBackend final : public camera::CameraBackend {
     if (listener) listener->on_camera_disconnected();
   }
 
+  // Bytes the chroma planes of the next configure() lack (a short plane 1).
+  size_t chroma_cut = 0;
+
  private:
   std::shared_ptr<Shared> shared_;
   camera::PlaneFormat format_;
   int buffer_count_;
   camera::StreamSetup setup_;
   std::vector<std::vector<uint8_t>> planes_;
+  std::vector<std::vector<uint8_t>> chroma_planes_;  // NV12 in colour mode
 };
 
 struct Rig {
@@ -170,19 +208,38 @@ struct Rig {
   std::unique_ptr<CameraStreamSource> source;
   SourceInfo info;
   std::vector<uint8_t> frame;
+  camera::PlaneFormat fake_format = camera::PlaneFormat::kGrey;
 
-  explicit Rig(camera::PlaneFormat format = camera::PlaneFormat::kGrey, int buffers = 4, int timeout_ms = 30) {
+  explicit Rig(camera::PlaneFormat format = camera::PlaneFormat::kGrey, int buffers = 4, int timeout_ms = 30,
+               FrameLayout layout = FrameLayout::kGrey8, size_t chroma_cut = 0) {
+    fake_format = format;
     auto backend = std::make_unique<FakeCameraBackend>(shared, format, buffers);
     fake = backend.get();
+    fake->chroma_cut = chroma_cut;
     SourceOptions o;
     o.timeout_ms = timeout_ms;
     o.buffer_count = buffers;
+    o.layout = layout;
     source = std::make_unique<CameraStreamSource>(std::move(backend), "", o, "libcamera:fake0");
     info = source->configure();
     source->start();
-    frame.resize(static_cast<size_t>(info.width) * info.height);
+    frame.resize(info.frame_bytes());
   }
   FrameStatus read(FrameMeta& meta) { return source->read(frame.data(), meta); }
+  // The largest difference of the RGB frame from the fake's YUV of frame `index`.
+  int worst_rgb_error(long long index) const {
+    int worst = 0;
+    const bool nv12 = fake_format == camera::PlaneFormat::kGrey;
+    for (int y = 0; y < info.height; ++y)
+      for (int x = 0; x < info.width; ++x) {
+        const int cy = nv12 ? y / 2 : y;
+        const int u = chroma_u(x / 2, cy, index), v = chroma_v(x / 2, cy, index);
+        for (int c = 0; c < 3; ++c)
+          worst = std::max(worst, std::abs(frame[3 * (static_cast<size_t>(y) * info.width + x) + c] -
+                                           test::yuv_to_rgb(luma(x, y, index), u, v, c)));
+      }
+    return worst;
+  }
   int wrong_pixels(long long index) const {
     int wrong = 0;
     for (int y = 0; y < info.height; ++y)
@@ -323,6 +380,55 @@ TEST(PlatformLibcamera, StopDropsTheCancelledRequests) {
   EXPECT_EQ(rig.wrong_pixels(7), 0);
 }
 
+TEST(PlatformLibcamera, ColourModeConvertsNv12AndYuyvToRgb) {
+  for (const auto format : {camera::PlaneFormat::kGrey, camera::PlaneFormat::kYuyv}) {
+    SCOPED_TRACE(format == camera::PlaneFormat::kGrey ? "NV12" : "YUYV");
+    Rig rig(format, 4, 30, FrameLayout::kRgb8);
+    EXPECT_EQ(rig.info.layout, FrameLayout::kRgb8);
+    ASSERT_EQ(rig.frame.size(), 3u * rig.info.width * rig.info.height);
+    for (long long i = 0; i < 3; ++i) {
+      ASSERT_TRUE(rig.fake->complete_next(i));
+      FrameMeta meta;
+      ASSERT_EQ(rig.read(meta), FrameStatus::kOk) << meta.reason;
+      EXPECT_LE(rig.worst_rgb_error(i), 1) << "frame " << i;
+    }
+    // The conversion writes into the caller's frame: nothing allocated per frame.
+    test::begin_counting_allocations();
+    int ok = 0;
+    for (long long i = 0; i < 8; ++i) {
+      FrameMeta meta;
+      ok += rig.fake->complete_next(i) && rig.read(meta) == FrameStatus::kOk;
+    }
+    const long long allocations = test::end_counting_allocations();
+    EXPECT_EQ(ok, 8);
+    test::expect_no_allocations(allocations, "the colour path allocated");
+    // Bad frames stay bad frames, and the next frame is good.
+    FrameMeta meta;
+    ASSERT_TRUE(rig.fake->complete_next(3, BufferStatus::kError));
+    EXPECT_EQ(rig.read(meta), FrameStatus::kBadFrame);
+    ASSERT_TRUE(rig.fake->complete_next(4, BufferStatus::kOk, 10));
+    EXPECT_EQ(rig.read(meta), FrameStatus::kBadFrame);
+    EXPECT_STREQ(meta.reason, reason::kShortBuffer);
+    ASSERT_TRUE(rig.fake->complete_next(5));
+    EXPECT_EQ(rig.read(meta), FrameStatus::kOk) << meta.reason;
+    EXPECT_LE(rig.worst_rgb_error(5), 1);
+  }
+  // A chroma plane shorter than the frame needs is a short buffer, not a read
+  // past its end (the fake's lines carry 16 bytes of padding: 17 cut the last pixels).
+  Rig cut(camera::PlaneFormat::kGrey, 4, 30, FrameLayout::kRgb8, /*chroma_cut=*/17);
+  ASSERT_TRUE(cut.fake->complete_next(0));
+  FrameMeta meta;
+  EXPECT_EQ(cut.read(meta), FrameStatus::kBadFrame);
+  EXPECT_STREQ(meta.reason, reason::kShortBuffer);
+  // A layout without an RGB conversion is refused at configure().
+  auto shared = std::make_shared<FakeCameraBackend::Shared>();
+  SourceOptions o;
+  o.layout = FrameLayout::kRgb8;
+  CameraStreamSource uyvy(std::make_unique<FakeCameraBackend>(shared, camera::PlaneFormat::kUyvy, 4), "", o,
+                          "libcamera:fake0");
+  EXPECT_THROW(uyvy.configure(), DeviceError);
+}
+
 #ifdef HANDCAP_WITH_LIBCAMERA
 // This machine (and CI) has no camera: the real backend says so in one line.
 TEST(PlatformLibcamera, RealBackendWithoutCameraNamesWhatIsMissing) {
@@ -341,6 +447,6 @@ TEST(PlatformLibcamera, RealBackendWithoutCameraNamesWhatIsMissing) {
   }
   // The backend itself, as configure() would use it.
   auto backend = camera::make_libcamera_backend();
-  EXPECT_THROW(backend->configure("", 640, 480, 30, 4, ""), DeviceError);
+  EXPECT_THROW(backend->configure("", 640, 480, 30, 4, "", FrameLayout::kGrey8), DeviceError);
 }
 #endif

@@ -3,8 +3,10 @@
 // the V4l2Io interface; one hardware test uses /dev/video0 when it exists.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -18,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "platform/clock/monotonic_clock.hpp"
 #include "platform/errors.hpp"
@@ -27,6 +30,7 @@
 #include "platform/v4l2/v4l2_source.hpp"
 #include "tests/support/test_support.hpp"
 #include "tests/unit/test_platform_alloc.hpp"
+#include "tests/unit/test_yuv.hpp"
 
 // ---- allocation counting (see test_platform_alloc.hpp) ---------------------
 namespace {
@@ -51,6 +55,18 @@ __attribute__((weak)) void operator delete(void* p) noexcept { std::free(p); }
 __attribute__((weak)) void operator delete[](void* p) noexcept { std::free(p); }
 __attribute__((weak)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 __attribute__((weak)) void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// The nothrow forms too (std::get_temporary_buffer uses them), so that every
+// new of the binary pairs with these deletes.
+__attribute__((weak)) void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  if (g_counting) ++g_allocations;
+  return std::malloc(size ? size : 1);
+}
+__attribute__((weak)) void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
+  if (g_counting) ++g_allocations;
+  return std::malloc(size ? size : 1);
+}
+__attribute__((weak)) void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+__attribute__((weak)) void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
 
 namespace handcap::test {
 namespace {
@@ -82,6 +98,13 @@ long long end_counting_allocations() {
   if (g_use_exported) return static_cast<long long>(handcap_test_allocation_count() - g_exported_start);
   return g_allocations;
 }
+void expect_no_allocations(long long allocations, const char* what) {
+  if (allocation_counting_works()) {
+    EXPECT_EQ(allocations, 0) << what;
+  } else {
+    std::printf("[   NOTE   ] allocation count not checked: no counter in effect (test_platform_alloc.hpp)\n");
+  }
+}
 }  // namespace handcap::test
 
 using namespace handcap;
@@ -92,6 +115,21 @@ namespace {
 // Luma of synthetic frame `frame` at (x, y): every pixel of every frame differs
 // from its neighbours, so a wrong stride, offset or buffer shows.
 uint8_t luma(int x, int y, long long frame) { return static_cast<uint8_t>(x * 3 + y * 5 + frame * 7 + 1); }
+
+// The chroma byte the fake stores beside pixel x's luma in packed 4:2:2: the
+// first chroma of a pixel pair (x even) and the second far apart, so a
+// conversion that swaps U and V shows.
+uint8_t chroma_byte(int x, uint8_t y) { return static_cast<uint8_t>(x % 2 == 0 ? 255 - y : y / 3 + 40); }
+
+// A BGR frame (MJPEG in colour): channels varying apart.
+cv::Mat colour_frame(int w, int h, long long frame) {
+  cv::Mat m(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      m.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uint8_t>(220 - 2 * x), static_cast<uint8_t>(40 + 3 * y + frame),
+                                        static_cast<uint8_t>(30 + 2 * x + y));
+  return m;
+}
 
 // FIFO of buffer indices with fixed capacity: the fake's bookkeeping must not
 // allocate inside the tests' allocation-counting windows (std::deque would).
@@ -139,6 +177,7 @@ class FakeV4l2Device final : public V4l2Io {
   std::set<long long> error_flag_frames;  // V4L2_BUF_FLAG_ERROR
   std::set<long long> short_frames;       // bytesused too small
   std::set<long long> corrupt_jpeg_frames;
+  bool colour_jpeg = false;  // MJPEG frames of colour_frame() instead of grey ones
 
   // Observations.
   std::map<unsigned long, int> ioctl_calls;
@@ -351,7 +390,8 @@ class FakeV4l2Device final : public V4l2Io {
       cv::Mat grey(height, width, CV_8UC1);
       for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x) grey.at<uint8_t>(y, x) = luma(x / 8 * 8, y / 8 * 8, frame);
-      std::vector<uint8_t> jpeg = platform::image::encode_jpeg(grey, {95});
+      const cv::Mat image = colour_jpeg ? colour_frame(width, height, frame) : grey;
+      std::vector<uint8_t> jpeg = platform::image::encode_jpeg(image, {95});
       if (corrupt_jpeg_frames.count(frame)) jpeg.resize(jpeg.size() / 2);
       std::memcpy(buf.data(), jpeg.data(), jpeg.size());
       std::fill(buf.begin() + static_cast<std::ptrdiff_t>(jpeg.size()), buf.begin() + static_cast<std::ptrdiff_t>(jpeg.size()) + 64, 0);
@@ -363,10 +403,10 @@ class FakeV4l2Device final : public V4l2Io {
       uint8_t* row = buf.data() + static_cast<size_t>(y) * s;
       for (int x = 0; x < width; ++x) {
         const uint8_t yv = luma(x, y, frame);
-        const auto chroma = static_cast<uint8_t>(255 - yv);
+        const uint8_t chroma = chroma_byte(x, yv);
         if (f == V4L2_PIX_FMT_GREY) {
           row[x] = yv;
-        } else if (f == V4L2_PIX_FMT_YUYV) {
+        } else if (f == V4L2_PIX_FMT_YUYV || f == V4L2_PIX_FMT_YVYU) {
           row[2 * x] = yv;
           row[2 * x + 1] = chroma;
         } else {  // UYVY
@@ -611,6 +651,92 @@ TEST(PlatformV4l2, MjpegIsDecodedAndATruncatedJpegIsABadFrame) {
       for (int x = 0; x < info.width; ++x)
         error += std::abs(frame[static_cast<size_t>(y) * info.width + x] - luma(x / 8 * 8, y / 8 * 8, i));
     EXPECT_LT(error / (info.width * info.height), 3.0) << "JPEG quality 95 decodes close to the original";
+  }
+}
+
+TEST(PlatformV4l2, ColourModeConvertsEveryFormatToRgb) {
+  for (uint32_t format : {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_YVYU, V4L2_PIX_FMT_UYVY}) {
+    SCOPED_TRACE(::testing::Message() << "fourcc 0x" << std::hex << format);
+    FakeV4l2Device dev;
+    dev.formats = {format};
+    dev.stride_padding = 24;
+    SourceOptions o = fast_options();
+    o.layout = FrameLayout::kRgb8;
+    V4l2Source src(dev.path, o, dev);
+    const SourceInfo info = src.configure();
+    EXPECT_EQ(info.layout, FrameLayout::kRgb8);
+    ASSERT_EQ(info.frame_bytes(), 3u * info.width * info.height);
+    src.start();
+    std::vector<uint8_t> frame(info.frame_bytes());
+    for (long long i = 0; i < 3; ++i) {
+      FrameMeta meta;
+      ASSERT_EQ(src.read(frame.data(), meta), FrameStatus::kOk) << meta.reason;
+      int worst = 0;
+      for (int y = 0; y < info.height; ++y)
+        for (int x = 0; x < info.width; ++x) {
+          const int yv = luma(x, y, i);
+          // The pair's chroma bytes: first (even x) and second (odd x).
+          const int first = chroma_byte(x & ~1, luma(x & ~1, y, i)), second = chroma_byte(x | 1, luma(x | 1, y, i));
+          const int u = format == V4L2_PIX_FMT_YVYU ? second : first, v = format == V4L2_PIX_FMT_YVYU ? first : second;
+          for (int c = 0; c < 3; ++c) {
+            const int expected = format == V4L2_PIX_FMT_GREY ? yv : test::yuv_to_rgb(yv, u, v, c);
+            worst = std::max(worst, std::abs(frame[3 * (static_cast<size_t>(y) * info.width + x) + c] - expected));
+          }
+        }
+      EXPECT_LE(worst, format == V4L2_PIX_FMT_GREY ? 0 : 1) << "frame " << i;
+    }
+    // The conversion writes into the caller's frame: nothing allocated per frame.
+    test::begin_counting_allocations();
+    int ok = 0;
+    for (int i = 0; i < 8; ++i) {
+      FrameMeta meta;
+      ok += src.read(frame.data(), meta) == FrameStatus::kOk;
+    }
+    const long long allocations = test::end_counting_allocations();
+    EXPECT_EQ(ok, 8);
+    test::expect_no_allocations(allocations, "the colour path allocated");
+    src.stop();
+  }
+  // VYUY has no cvtColor conversion: not chosen in colour mode, refused when forced.
+  FakeV4l2Device dev;
+  dev.formats = {V4L2_PIX_FMT_VYUY, V4L2_PIX_FMT_MJPEG};
+  SourceOptions o = fast_options();
+  o.layout = FrameLayout::kRgb8;
+  V4l2Source chosen(dev.path, o, dev);
+  chosen.configure();
+  EXPECT_EQ(chosen.pixel_format(), V4L2_PIX_FMT_MJPEG);
+  chosen.stop();
+  o.pixel_format = "VYUY";
+  V4l2Source forced(dev.path, o, dev);
+  EXPECT_THROW(forced.configure(), DeviceError);
+}
+
+TEST(PlatformV4l2, ColourModeDecodesMjpegAsRgbAndKeepsBadFramesBad) {
+  FakeV4l2Device dev;
+  dev.formats = {V4L2_PIX_FMT_MJPEG};
+  dev.colour_jpeg = true;
+  dev.corrupt_jpeg_frames = {1};
+  dev.error_flag_frames = {2};
+  SourceOptions o = fast_options();
+  o.layout = FrameLayout::kRgb8;
+  V4l2Source src(dev.path, o, dev);
+  const SourceInfo info = src.configure();
+  src.start();
+  std::vector<uint8_t> frame(info.frame_bytes());
+  for (long long i = 0; i < 4; ++i) {
+    FrameMeta meta;
+    const FrameStatus s = src.read(frame.data(), meta);
+    if (i == 1 || i == 2) {
+      EXPECT_EQ(s, FrameStatus::kBadFrame) << i;
+      EXPECT_EQ(std::string(meta.reason), i == 1 ? reason::kTruncatedJpeg : reason::kDriverError);
+      continue;
+    }
+    ASSERT_EQ(s, FrameStatus::kOk) << meta.reason;
+    cv::Mat rgb;
+    cv::cvtColor(colour_frame(info.width, info.height, i), rgb, cv::COLOR_BGR2RGB);
+    double error = 0;
+    for (size_t k = 0; k < frame.size(); ++k) error += std::abs(frame[k] - rgb.data[k]);
+    EXPECT_LT(error / static_cast<double>(frame.size()), 3.0) << "JPEG quality 95 decodes close to the colours";
   }
 }
 

@@ -1,12 +1,15 @@
 // The rasteriser: pixel-centre coverage, area against the analytic polygon
 // area, depth test (occlusion map), clearing.
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "engine/model/hand_raster.hpp"
 #include "engine/model/kinematics.hpp"
 #include "kernels/raster/depth_raster.hpp"
+#include "kernels/raster/label_raster.hpp"
 
 using namespace handcap;
 using kernels::DepthRaster;
@@ -148,4 +151,52 @@ TEST(HandRasterizer, LowResolutionWindowScalesArea) {
   w.scale = 4.0;
   hr.draw(m, g, pose, w, quarter);
   EXPECT_NEAR(quarter.labelled_count() * 16.0, full.labelled_count(), 0.05 * full.labelled_count());
+}
+
+// Vertices of any value - far beyond INT_MAX, infinite, NaN - neither write
+// outside the raster nor paint rows or columns they do not cover: every
+// conversion to a pixel index saturates first (kernels/raster/raster_index.hpp).
+TEST(DepthRaster, VerticesFarOutsideTheRasterStayOutOfItAndCoveringOnesFillIt) {
+  constexpr float kFar = 3e9f, kHuge = 1e12f, kInf = std::numeric_limits<float>::infinity();
+  struct Case {
+    const char* what;
+    std::vector<float> x, y;
+    int expected;  // labelled pixels of the 16 x 12 raster
+  };
+  const std::vector<Case> cases = {
+      {"below", {2.f, 10.f, 10.f, 2.f}, {kFar, kFar, kFar + 1e3f, kFar + 1e3f}, 0},
+      {"above", {2.f, 10.f, 10.f, 2.f}, {-kFar - 1e3f, -kFar - 1e3f, -kFar, -kFar}, 0},
+      {"right", {kFar, kFar + 1e3f, kFar + 1e3f, kFar}, {1.f, 1.f, 8.f, 8.f}, 0},
+      {"left", {-kFar - 1e3f, -kFar, -kFar, -kFar - 1e3f}, {1.f, 1.f, 8.f, 8.f}, 0},
+      {"covering", {-kHuge, kHuge, kHuge, -kHuge}, {-kHuge, -kHuge, kHuge, kHuge}, 16 * 12},
+      {"infinite", {-kInf, kInf, kInf, -kInf}, {0.5f, 0.5f, 4.5f, 4.5f}, -1},
+      {"nan", {1.f, std::nanf(""), 8.f}, {1.f, 5.f, std::nanf("")}, -1},
+  };
+  const auto expect_inside = [](const kernels::PixelBox& b, const char* what) {
+    if (b.empty()) return;
+    EXPECT_GE(b.x0, 0) << what;
+    EXPECT_GE(b.y0, 0) << what;
+    EXPECT_LT(b.x1, 16) << what;
+    EXPECT_LT(b.y1, 12) << what;
+  };
+  for (const Case& c : cases) {
+    DepthRaster r;
+    r.configure(16, 12, true);
+    r.draw(poly(c.x, c.y, 3, 0.f));
+    expect_inside(r.touched(), c.what);
+    if (c.expected >= 0) {
+      EXPECT_EQ(r.labelled_count(), c.expected) << c.what;
+    }
+
+    kernels::LabelRaster l;
+    l.configure(16, 12);
+    l.fill_reference(c.x.data(), c.y.data(), static_cast<int>(c.x.size()), 3);
+    expect_inside(l.touched(), c.what);
+    int labelled = 0;
+    for (int y = 0; y < 12; ++y)
+      for (int x = 0; x < 16; ++x) labelled += l.at(x, y) != 0;
+    if (c.expected >= 0) {
+      EXPECT_EQ(labelled, c.expected) << c.what << " (label raster, reference fill)";
+    }
+  }
 }

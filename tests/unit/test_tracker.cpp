@@ -445,3 +445,54 @@ TEST(HandTracker, AnotherPassRunsOnlyWhileAFoundTipIsOffTheEstimate) {
   EXPECT_GT(passes(tolerant, 2), 0);
   EXPECT_GT(passes(tolerant, 1), 0);
 }
+
+// Keypoints as observations (HandTracker::set_keypoints, kFull): with the
+// true keypoints of a synthetic sequence (and their depths, world points from
+// the truth), the tracker starts by itself from the first frame's keypoints
+// - no initial state given, no open hand needed - and follows the sequence;
+// a frame whose observation has no hand is a no_hand row; the fused output
+// keypoints stay on the observed ones.
+TEST(HandTracker, StartsAndTracksFromKeypointObservations) {
+  const HandModel& model = default_hand_model();
+  const std::vector<PoseRecord> truth = synth::make_motion(model, motion(12, 5, 2.0));
+  test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
+  HandTracker tracker;
+  tracker.configure(model, space::default_space(), kW, kH, TrackerParams{}, 2);
+  tracker.start_searching();
+  std::vector<PoseRecord> rows;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    frames.render(truth[f], 2000 + f);
+    const HandGeometry g = forward_kinematics(model, truth[f].joints);
+    KeypointObservation kp;
+    kp.hand = f != 6;  // the network misses the hand once
+    kp.world_valid = true;
+    for (int k = 0; k < kKeypoints; ++k) {
+      kp.uv[k] = project(truth[f].pose, g.keypoints[k]);
+      kp.depth[k] = truth[f].pose.s * depth(truth[f].pose, g.keypoints[k]);
+      kp.world[k] = truth[f].pose.R * g.keypoints[k];
+      kp.weight[k] = 1.0;
+    }
+    tracker.set_keypoints(&kp, KeypointUse::kFull);
+    FrameResult r;
+    tracker.track(frames.maps(), f, r);
+    if (f == 6) {
+      EXPECT_EQ(r.status, TrackStatus::kNoHand);
+      continue;
+    }
+    EXPECT_EQ(r.status, TrackStatus::kOk) << "frame " << f;
+    for (int k = 0; k < kKeypoints; ++k) EXPECT_LT((r.keypoints[k] - kp.uv[k]).norm(), 3.0) << f << " kp " << k;
+    PoseRecord rec;
+    rec.frame = static_cast<int>(f);
+    rec.pose = r.pose;
+    rec.joints = r.joints;
+    rows.push_back(rec);
+  }
+  std::vector<PoseRecord> seen;
+  for (const PoseRecord& p : rows) seen.push_back(truth[static_cast<size_t>(p.frame)]);
+  const AccuracyReport acc = evaluate_accuracy(model, seen, rows);
+  std::printf("from keypoints: joints %.2f deg, keypoints %.2f px, 3-D rotation %.2f deg\n", acc.joints_mean,
+              acc.keypoints, acc.rotation3d);
+  EXPECT_LT(acc.joints_mean, 6.0);
+  EXPECT_LT(acc.keypoints, 2.0);
+  EXPECT_LT(acc.rotation3d, 3.0);
+}

@@ -44,7 +44,7 @@ class OpenCvVideoReader final : public VideoReader {
     try {
       info.backend = capture_.getBackendName();
       // Frame 0 gives the true size (containers may announce another one);
-      // it is kept for the first read_grey().
+      // it is kept for the first read_grey() / read_rgb().
       if (!capture_.read(decoded_) || decoded_.empty()) {
         error = "no decodable video frame";
         close();
@@ -74,29 +74,13 @@ class OpenCvVideoReader final : public VideoReader {
   }
 
   VideoReadStatus read_grey(uint8_t* dst, std::ptrdiff_t stride) noexcept override {
-    try {
-      if (!capture_.isOpened()) return VideoReadStatus::kEndOfStream;
-      if (first_pending_) {
-        first_pending_ = false;
-      } else if (!capture_.read(decoded_) || decoded_.empty()) {
-        return VideoReadStatus::kEndOfStream;
-      }
-      if (decoded_.cols != width_ || decoded_.rows != height_) return VideoReadStatus::kOtherSize;
-      if (decoded_.depth() != CV_8U) return VideoReadStatus::kBadFormat;
-      // A header over dst of the right size and type: cvtColor/copyTo write
-      // into it in place (Mat::create is then a no-op), no allocation.
-      cv::Mat grey(height_, width_, CV_8UC1, dst, static_cast<size_t>(stride));
-      switch (decoded_.channels()) {
-        case 1: decoded_.copyTo(grey); break;
-        case 3: cv::cvtColor(decoded_, grey, cv::COLOR_BGR2GRAY); break;
-        case 4: cv::cvtColor(decoded_, grey, cv::COLOR_BGRA2GRAY); break;
-        default: return VideoReadStatus::kBadFormat;
-      }
-      if (grey.data != dst) return VideoReadStatus::kBadFormat;
-      return VideoReadStatus::kOk;
-    } catch (...) {
-      return VideoReadStatus::kDecodeError;
-    }
+    static constexpr Conversion kToGrey{CV_8UC1, -1, cv::COLOR_BGR2GRAY, cv::COLOR_BGRA2GRAY};
+    return read_converted(dst, stride, kToGrey);
+  }
+
+  VideoReadStatus read_rgb(uint8_t* dst, std::ptrdiff_t stride) noexcept override {
+    static constexpr Conversion kToRgb{CV_8UC3, cv::COLOR_GRAY2RGB, cv::COLOR_BGR2RGB, cv::COLOR_BGRA2RGB};
+    return read_converted(dst, stride, kToRgb);
   }
 
   void close() noexcept override {
@@ -108,6 +92,43 @@ class OpenCvVideoReader final : public VideoReader {
   }
 
  private:
+  // The output type and the cvtColor code from a 1-, 3- (BGR) and 4-channel
+  // (BGRA) decoded frame; -1: a plain copy.
+  struct Conversion {
+    int type;
+    int from_grey, from_bgr, from_bgra;
+  };
+
+  // The next frame (frame 0 from open() first) converted into dst.
+  VideoReadStatus read_converted(uint8_t* dst, std::ptrdiff_t stride, const Conversion& to) noexcept {
+    try {
+      if (!capture_.isOpened()) return VideoReadStatus::kEndOfStream;
+      if (first_pending_) {
+        first_pending_ = false;
+      } else if (!capture_.read(decoded_) || decoded_.empty()) {
+        return VideoReadStatus::kEndOfStream;
+      }
+      if (decoded_.cols != width_ || decoded_.rows != height_) return VideoReadStatus::kOtherSize;
+      if (decoded_.depth() != CV_8U) return VideoReadStatus::kBadFormat;
+      // A header over dst of the right size and type: cvtColor/copyTo write
+      // into it in place (Mat::create is then a no-op), no allocation.
+      cv::Mat out(height_, width_, to.type, dst, static_cast<size_t>(stride));
+      const int code = decoded_.channels() == 1   ? to.from_grey
+                       : decoded_.channels() == 3 ? to.from_bgr
+                       : decoded_.channels() == 4 ? to.from_bgra
+                                                  : -2;
+      if (code == -2) return VideoReadStatus::kBadFormat;
+      if (code == -1)
+        decoded_.copyTo(out);
+      else
+        cv::cvtColor(decoded_, out, code);
+      if (out.data != dst) return VideoReadStatus::kBadFormat;
+      return VideoReadStatus::kOk;
+    } catch (...) {
+      return VideoReadStatus::kDecodeError;
+    }
+  }
+
   cv::VideoCapture capture_;
   cv::Mat decoded_;  // the backend's frame, reused (same size every frame)
   int width_ = 0, height_ = 0;
