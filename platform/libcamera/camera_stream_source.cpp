@@ -27,6 +27,13 @@ SourceInfo CameraStreamSource::configure() {
     throw DeviceError(fmt::format("{}: unusable stream {}x{} with {} buffers", spec_, setup_.width, setup_.height,
                                   setup_.buffer_count));
   }
+  // The memory budget is checked before the ring or a decoder is sized.
+  try {
+    check_frame_budget(spec_, setup_.width, setup_.height, options_);
+  } catch (const InputError&) {
+    backend_->stop();
+    throw;
+  }
   const bool rgb = options_.layout == FrameLayout::kRgb8;
   if (rgb && setup_.format != camera::PlaneFormat::kMjpeg && setup_.rgb == RgbSource::kNone) {
     backend_->stop();

@@ -147,6 +147,13 @@ SourceInfo V4l2Source::configure() {
   height_ = static_cast<int>(fmt.fmt.pix.height);
   if (width_ <= 0 || height_ <= 0 || width_ > kMaxImageSide || height_ > kMaxImageSide)
     fail(fmt::format("driver reports an unusable size {}x{}", width_, height_));
+  // The memory budget is checked before any buffer is mapped or sized.
+  try {
+    check_frame_budget("v4l2:" + device_, width_, height_, options_);
+  } catch (const InputError&) {
+    release();
+    throw;
+  }
   if (options_.width > 0 && options_.height > 0 && (width_ != options_.width || height_ != options_.height))
     spdlog::warn("v4l2:{}: asked for {}x{}, the driver gives {}x{}", device_, options_.width, options_.height, width_,
                  height_);

@@ -271,6 +271,26 @@ TEST(PlatformLibcamera, CompletedRequestsBecomeFramesAndAreRequeued) {
   }
 }
 
+TEST(PlatformLibcamera, AFrameOverTheMemoryBudgetIsRefusedAndTheCameraReleased) {
+  auto shared = std::make_shared<FakeCameraBackend::Shared>();
+  SourceOptions o;
+  o.width = 40;
+  o.height = 30;
+  o.max_frame_pixels = 40 * 30 - 1;
+  CameraStreamSource source(std::make_unique<FakeCameraBackend>(shared, camera::PlaneFormat::kGrey, 4), "", o,
+                            "libcamera:fake0");
+  try {
+    source.configure();
+    ADD_FAILURE() << "a 40x30 stream configured under a budget of 1199 px";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("40x30"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--max-frame-pixels"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(shared->configures, 1);
+  EXPECT_GE(shared->stops, 1);
+  EXPECT_EQ(shared->starts, 0);
+}
+
 TEST(PlatformLibcamera, ReadAllocatesNothing) {
   Rig rig;
   FrameMeta meta;

@@ -487,6 +487,28 @@ TEST(PlatformV4l2, ConfigureReportsTheDriversSizeRateAndBuffers) {
   EXPECT_EQ(dev.mmaps, 3);
 }
 
+TEST(PlatformV4l2, AFrameOverTheMemoryBudgetIsRefusedBeforeAnyBufferIsMapped) {
+  FakeV4l2Device dev;
+  SourceOptions o = fast_options();
+  o.width = 32;
+  o.height = 24;
+  o.max_frame_pixels = 32 * 24 - 1;
+  V4l2Source src(dev.path, o, dev);
+  try {
+    src.configure();
+    ADD_FAILURE() << "a 32x24 camera configured under a budget of 767 px";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("32x24"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--max-frame-pixels"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(dev.mmaps, 0);
+  EXPECT_EQ(dev.closes, dev.opens);
+  // At the budget exactly, it configures.
+  o.max_frame_pixels = 32 * 24;
+  V4l2Source fits(dev.path, o, dev);
+  EXPECT_EQ(fits.configure().width, 32);
+}
+
 TEST(PlatformV4l2, YuyvGreyAndUyvyGiveTheLumaPlaneWithStridePadding) {
   for (uint32_t format : {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_UYVY}) {
     FakeV4l2Device dev;
