@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <type_traits>
 #include <new>
 #include <string>
 #include <numbers>
@@ -111,6 +112,7 @@ TEST(TfliteGraph, AModelFileThatIsMissingIsOneLine) {
 // there would make the crop (and every result) depend on the stack.
 template <class T>
 T* constructed_over_garbage(unsigned char* buf) {
+  static_assert(std::is_trivially_destructible_v<T>, "never destroyed: it must own nothing");
   std::memset(buf, 0xff, sizeof(T));  // all-ones bytes: NaN doubles
   asm volatile("" : : "r"(buf) : "memory");  // the bytes are observed: the store is kept
   return new (buf) T;
