@@ -4,7 +4,7 @@
 #include <fstream>
 
 #include "engine/io/json_fields.hpp"
-#include "platform/sources/image_list_source.hpp"
+#include "platform/sources/frame_pattern.hpp"
 
 namespace handcap {
 

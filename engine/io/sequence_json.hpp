@@ -25,7 +25,7 @@ inline constexpr int kMaxSequenceFrames = 10'000'000;
 
 // Checks that `pattern` holds exactly one integer conversion (%d, %05d, %i, %u)
 // and otherwise only literal text and %%. Returns the reason when it does not.
-// The grammar is the image-list source's (platform::frame_pattern_error);
+// The grammar is platform/sources/frame_pattern.hpp's (frame_pattern_error);
 // platform::format_frame_index formats a checked pattern.
 std::optional<std::string> check_frame_pattern(std::string_view pattern);
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "platform/clock/monotonic_clock.hpp"
+#include "platform/sources/frame_pattern.hpp"
 #include "platform/sources/frame_source.hpp"
 #include "platform/sources/image_decoder.hpp"
 
@@ -76,13 +77,6 @@ class ImageListSource final : public FrameSource {
 //  - a folder: its PNG/JPEG/PGM/PPM/PNM/BMP files in byte order.
 // Throws InputError ("dir:frames/%06d.png: no file matches").
 std::vector<std::string> expand_frame_spec(const std::string& pattern);
-
-// nullptr when `pattern` holds exactly one integer conversion (%d, %0Nd, %i,
-// %u, width <= 2 digits) and otherwise only literal text and %%; else the reason.
-const char* frame_pattern_error(const std::string& pattern) noexcept;
-std::string format_frame_index(const std::string& pattern, long long index);
-// Appends the formatted index to `out` (no allocation within its capacity).
-void append_frame_index(std::string& out, const std::string& pattern, long long index);
 
 inline constexpr long long kMaxListedFrames = 10'000'000;
 

@@ -42,6 +42,7 @@ add_library(handcap_fuzz_subject STATIC
   ${PROJECT_SOURCE_DIR}/platform/sources/image_decoder.cpp
   ${PROJECT_SOURCE_DIR}/platform/sources/image_header.cpp
   ${PROJECT_SOURCE_DIR}/platform/sources/image_list_source.cpp
+  ${PROJECT_SOURCE_DIR}/platform/sources/frame_pattern.cpp
   ${PROJECT_SOURCE_DIR}/platform/sources/frame_budget.cpp
   # What image_list_source.cpp checks outputs against (same_file) and what
   # that registers its temporary files with.

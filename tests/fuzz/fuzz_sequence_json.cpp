@@ -11,7 +11,7 @@
 #include <string_view>
 
 #include "engine/io/sequence_json.hpp"
-#include "platform/sources/image_list_source.hpp"
+#include "platform/sources/frame_pattern.hpp"
 #include "tests/fuzz/fuzz_common.hpp"
 
 namespace {

@@ -10,7 +10,7 @@
 #include "engine/io/hand_json.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
-#include "platform/sources/image_list_source.hpp"
+#include "platform/sources/frame_pattern.hpp"
 #include "tests/support/test_support.hpp"
 
 using namespace handcap;
