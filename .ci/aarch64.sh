@@ -163,9 +163,12 @@ fi
 # the chroot resolves names as the build machine (and its native test run) does.
 cp /etc/hosts "$root/etc/hosts"
 
-step "chroot: mount /proc, /dev/shm, /tmp, repo at /src"
+step "chroot: mount /proc, /sys, /dev/shm, /tmp, repo at /src"
 umount_all_under_root  # a reused chroot may still carry a killed run's mounts
 mount_in_root /proc -t proc proc
+# XNNPACK's cpuinfo reads /sys/devices/system/cpu/{possible,present}; without
+# them xnn_initialize fails and no network runs.
+mount_in_root /sys -t sysfs -o ro sysfs
 mount_in_root /dev/shm -t tmpfs tmpfs
 mount_in_root /tmp -t tmpfs tmpfs
 mount_in_root /src --bind "$repo"
