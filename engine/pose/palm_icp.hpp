@@ -74,8 +74,8 @@ struct PalmIcpParams {
   bool adaptive_gate = true;  // gate <- mean + 3 std of the match distances (Zhang [15])
   // Minimum |cos| between the edge gradient (EdgeMaps gx, gy) and the projected
   // contour normal for a match (0.95: within 18 degrees); 0 disables the check.
-  // Rejects finger edges that run across or obliquely near the palm outline;
-  // the strict value measured best (docs/pose.md).
+  // Rejects finger edges that run across or obliquely near the palm outline
+  // (docs/pose.md, "The gates and their defaults").
   double min_orientation_cos = 0.95;
   // Refine each matched edge pixel to the sub-pixel maximum of the gradient
   // magnitude along the gradient (EdgeMaps gx, gy).

@@ -60,7 +60,7 @@ struct PalmPoseParams {
   double usability_probe_px = 3.0;       // see contour_usability_from_labels()
   // Contour points with a finger patch within this distance outside are not
   // matched (see contour_usability_from_labels): about the prediction error
-  // the ICP must absorb. 15 px measured best (docs/pose.md).
+  // the ICP must absorb (docs/pose.md, "The gates and their defaults").
   double usability_clearance_px = 15.0;
 };
 
@@ -80,9 +80,9 @@ struct PoseResult {
   int usable = 0;    // contour points allowed by the flags
   int extra_used = 0;
   double mean_residual_px = 0.0;   // mean palm match residual at the ICP pose
-  // How well the matched outline alone fixes the pose (IcpReport): below about
-  // 0.02 the palm can stretch along its visible edges and only extra points
-  // (or the prediction, via damping) hold it.
+  // How well the matched outline alone fixes the pose (IcpReport): near 0 the
+  // palm can stretch along its visible edges and only extra points (or the
+  // prediction, via damping) hold it. Typical values: docs/pose.md, Figures.
   double observability = 0.0;
   double extra_rms_px = 0.0;       // RMS reprojection error of the extra points at `pose`
   double alternative_extra_rms_px = 0.0;

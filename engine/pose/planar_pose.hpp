@@ -106,10 +106,10 @@ PoseStatus fit_planar_affine_point_to_line(const Eigen::Vector2d* model, const E
 // How well matches constrain the affine map under the point-to-line
 // objective: the smallest eigenvalue of its normal matrix with B expressed as
 // the displacement (px) it causes at the model points' RMS radius, divided by
-// the weight sum. About 0.1-0.2 for a whole outline; near 0 when the usable
-// outline degenerates to one or two straight lines (e.g. fingers and thumb
-// hide two sides of the palm), where the map can stretch along them freely.
-// 0 on invalid input. No allocation.
+// the weight sum. Near 0 when the usable outline degenerates to one or two
+// straight lines (e.g. fingers and thumb hide two sides of the palm), where
+// the map can stretch along them freely; typical values: docs/pose.md,
+// Figures. 0 on invalid input. No allocation.
 double point_to_line_observability(const Eigen::Vector2d* model, const Eigen::Vector2d* normals,
                                    const double* weights, int n) noexcept;
 

@@ -65,11 +65,10 @@ TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
   // The usable flags come from a label raster drawn at the prediction, as in
   // the tracker, so its fingers are drawn on the wrong branch: they mask the
   // wrong part of the palm outline and leave real finger edges next to it
-  // unmasked. The first call's palm fit suffers (measured: contour up to 13 px
-  // off for a fist, rotation up to 12.9 degrees off, 0.19 of the branch gap);
-  // it still lands on the right branch, and the tracker's next pass, with the
-  // label raster redrawn at that estimate, is accurate (measured at most 1.5
-  // degrees, fingertip RMS 1.7 px).
+  // unmasked. The first call's palm fit suffers but must still land on the
+  // right branch (within a quarter of the branch gap), and the tracker's next
+  // pass, with the label raster redrawn at that estimate, is accurate (within
+  // 3 degrees, fingertip RMS under 3 px). Measured: docs/pose.md, Figures.
   const HandModel& m = default_hand_model();
   test::EdgeFixture fx(m, kW, kH);
   PalmPoseEstimator est;
@@ -103,7 +102,7 @@ TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
                 rotation_angle_between_deg(with.alternative.R, truth.R))
           << name << " tilt " << tilt;
       EXPECT_EQ(with.extra_used, kFingers);
-      EXPECT_GT(with.alternative_extra_rms_px, 2.0 * with.extra_rms_px) << name;  // measured >= 2.75x
+      EXPECT_GT(with.alternative_extra_rms_px, 2.0 * with.extra_rms_px) << name;  // docs/pose.md, Figures
       // The tracker's next pass: prediction and label raster at that estimate.
       PoseResult again;
       ASSERT_EQ(est.estimate(fx.edges(), with.pose, fx.labels_at(j, with.pose), RasterWindow{}, tips.data(), kFingers,
@@ -120,8 +119,8 @@ TEST(PalmPoseEstimator, FingertipsPickTheTiltBranchOfCurledHands) {
       EXPECT_LT(rotation_angle_between_deg(without.alternative.R, mirrored_tilt(without.pose.R)), 1e-6) << name;
       // With the flags of the right fingers (label raster at the prediction's
       // palm pose, right branch) the outline alone fits: the right branch is
-      // the alternative, the prediction's branch is kept (measured at most 1.5
-      // degrees; with the wrong-branch raster above up to 29).
+      // the alternative, the prediction's branch is kept (measured: docs/pose.md,
+      // Figures).
       PoseResult fair;
       Pose pred_right = pred;
       pred_right.R = turn * truth.R;
@@ -236,11 +235,11 @@ TEST(PalmPoseEstimator, BadExtraPointsReturnAStatus) {
   // The result is that of the four valid points alone. The accuracy check needs
   // the usable flags: on a fist, with every contour point usable, the curled
   // fingers' edges over the palm outline pull the ICP off even from the true
-  // pose (section 5; measured 11 px contour RMS, 13 degrees).
+  // pose (section 5; measured: docs/pose.md, Figures).
   const auto& labels = fx.labels_at(j, truth);
   ASSERT_EQ(est.estimate(fx.edges(), truth, labels, RasterWindow{}, tips.data(), kFingers, r), PoseStatus::kOk);
   EXPECT_EQ(r.extra_used, kFingers - 1);
-  EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);  // measured 0.04
+  EXPECT_LT(rotation_angle_between_deg(r.pose.R, truth.R), 2.0);  // docs/pose.md, Figures
   const std::vector<ExtraPoint> valid = {tips[0], tips[1], tips[3], tips[4]};
   PoseResult r4;
   ASSERT_EQ(est.estimate(fx.edges(), truth, labels, RasterWindow{}, valid.data(), 4, r4), PoseStatus::kOk);

@@ -241,10 +241,10 @@ TEST(PalmIcp, UsableFlagsReduceFingerConfusion) {
   // The flags come from the label raster at the prediction, 10 px, 6 degrees
   // and 5 % off. In "grasp" every finger and the thumb curl around the palm,
   // so their edges run along most of the outline, inside the match gate of the
-  // points left usable: once (rep 1) the ICP locks onto them, 22.5 px contour
-  // RMS at scale +22 % (0.8 px without flags there; rep 0: 0.06 px). That is
-  // the limit of flags drawn at an offset prediction, not of this test's other
-  // postures, which all stay within 1.5 px (measured at most 0.7 px).
+  // points left usable, and the ICP may lock onto them: "grasp" is allowed one
+  // failure. That is the limit of flags drawn at an offset prediction, not of
+  // this test's other postures, which all stay within 1.5 px. Measured
+  // figures: docs/pose.md, Figures.
   const HandModel& m = default_hand_model();
   test::EdgeFixture fx(m, kW, kH);
   PalmPoseEstimator est;
@@ -267,8 +267,7 @@ TEST(PalmIcp, UsableFlagsReduceFingerConfusion) {
         EXPECT_LT(e_with, 1.5) << posture.name << " rep " << rep;
       }
     }
-  // Measured: 1/24 with flags (grasp, above), 5/24 without (fist twice, three,
-  // thumbs_up, call: 2.8-5.2 px).
+  // The failure counts are recorded below (docs/pose.md, Figures).
   EXPECT_GT(bad_without, 2);
   EXPECT_LE(bad_with, 1);
   EXPECT_LT(bad_with, bad_without);
@@ -318,9 +317,8 @@ TEST(PalmIcp, MatchingAndSolverVariantsConvergeFromSmallOffsets) {
       // still: on "four" the curled thumb's edges along the palm's thumb side
       // are the nearest edges, and with the top edge hidden under the finger
       // roots nothing holds the palm's length, which no damping anchors for
-      // the factorization: it converges 5.7 px off (from 6.2 px; the others
-      // 0.4-2.9 px, point-to-line 0.2 px on the same frame).
-      const double start = contour_rms_px(est.contour(), pred, truth);  // 6.2-6.9 px
+      // the factorization. Measured errors: docs/pose.md, Figures.
+      const double start = contour_rms_px(est.contour(), pred, truth);
       const double e = contour_rms_px(est.contour(), r.pose, truth);
       const bool nearest_pairs = v.matching == EdgeMatching::kNearestEdge && v.solver == IcpSolver::kFactorization;
       const double bound = v.solver == IcpSolver::kPointToLine ? 1.0 : nearest_pairs ? 6.0 : 3.0;
@@ -329,8 +327,7 @@ TEST(PalmIcp, MatchingAndSolverVariantsConvergeFromSmallOffsets) {
       EXPECT_LT(r.mean_residual_px, 1.0) << v.name << " " << name;  // on the edges it matched
       sum += e;
     }
-    // Measured mean 2.6 px for nearest/factorization, at most 0.7 px for the
-    // other factorization variants.
+    // Mean bounds per solver; the measured means: docs/pose.md, Figures.
     EXPECT_LT(sum / 4, v.solver == IcpSolver::kPointToLine ? 0.5 : 3.0) << v.name;
   }
 }

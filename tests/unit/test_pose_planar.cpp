@@ -388,7 +388,7 @@ TEST(PlanarPose, ErrorGrowsLinearlyWithCorrespondenceNoise) {
                    std::to_string(rot_rms[k]) + " deg, " + std::to_string(100 * scale_rms[k]) + " %, " +
                        std::to_string(trans_rms[k]) + " px");
   }
-  // Bounds at 1 px noise (measured: 0.37 deg, 0.18 %, 0.14 px RMS).
+  // Bounds at 1 px noise (the recorded figures: docs/pose.md, Figures).
   EXPECT_LT(rot_rms[2], 0.75);
   EXPECT_LT(scale_rms[2], 0.0036);
   EXPECT_LT(trans_rms[2], 0.28);
