@@ -45,17 +45,17 @@ struct TrackerParams {
   int iterations = 2;             // divide-and-conquer passes per frame (>= 1)
   // A pass after the first is kept only if it raises the full-hand likelihood
   // (eq. 8) over the best pass so far; else the frame keeps that pass's pose
-  // and joints (measured: the later pass wins in about a quarter of the
-  // frames; docs/tuning.md).
+  // and joints (how often the later pass wins: docs/tuning.md, "Both tilt
+  // branches refined, and a later pass kept only if it scores higher").
   bool keep_better_pass = true;
   // Section 5 iterates "until the change is small": after a pass, the next
   // one is run only if a fingertip found again in the image lies more than
   // this far (px) from the estimate's projected tip, i.e. only if the
   // fingertips as extra points would move the palm pose. No tip found: no
   // extra point, nothing new for the pose step, so no further pass either.
-  // Negative: always `iterations` passes. At 3 px about a quarter of the
-  // frames take the second pass, at no cost in accuracy (docs/tuning.md,
-  // "Until the change is small").
+  // Negative: always `iterations` passes. How many frames take the second
+  // pass at the default, and its accuracy: docs/tuning.md, "Until the change
+  // is small".
   double converged_tip_px = 3.0;
   bool reweight_later_passes = false;  // passes after the first: re-weight the particles (else refine only)
   double velocity_damping = 0.7;  // constant-velocity prediction of the global pose (0: none)

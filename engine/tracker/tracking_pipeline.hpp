@@ -44,10 +44,8 @@ enum class PinThreads : uint8_t {
 // the tracker's TBB workers on the others. The stages of one frame run one
 // after another, so one core serves them all, and a hand-off between stages
 // is a switch on that core instead of a wake-up on another; the workers keep
-// the second core for the parallel weighting and refinement. Measured on the
-// 2-core VM, `handcap bench --frames 1300`, eight alternating pairs: pinned,
-// the median was lower in 7, the CPU time in 8 and the p99 in 5
-// (docs/pipeline.md, "Pinning the threads").
+// the second core for the parallel weighting and refinement. The
+// measurement behind it: docs/pipeline.md, "Pinning the threads".
 struct ThreadLayout {
   bool pinned = false;
   int stage_cpu = -1;
@@ -67,16 +65,15 @@ struct PipelineRunOptions {
   // Frames a link between two stages holds. One is enough to keep every
   // stage busy (a stage takes the next frame as soon as it finishes one), and
   // each extra one costs the pool one slot per stage (slots_needed), about
-  // 3 MB each at 640x480, which configure allocates and touches: with 2,
-  // whole-process `track` of 200 PNG frames took 0.91-1.00 s and 85 MB, with
-  // 1 0.86-0.88 s and 70 MB (docs/pipeline.md, "Frame pool sizing").
+  // 3 MB each at 640x480, which configure allocates and touches (capacity 1
+  // against 2, time and memory: docs/pipeline.md, "Frame pool sizing").
   // Live: at most one frame waits.
   int ring_capacity = 1;
   // PipelineConfig::idle_spin_ns in microseconds (the longest poll; stages
   // poll only while a frame is in flight). kAutoSpin: for a paced source (a
   // camera, a paced replay) two frame intervals; 0 for a file read as fast
-  // as it decodes (polling stages would take the cores from
-  // the decoder: 5.75 instead of 4.85 ms per PNG frame, docs/pipeline.md).
+  // as it decodes (polling stages would take the cores from the decoder:
+  // docs/pipeline.md, "Waiting: sleeping and polling").
   static constexpr int kAutoSpin = -1;
   int idle_spin_us = kAutoSpin;
   PinThreads pin = PinThreads::kAuto;

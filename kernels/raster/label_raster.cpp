@@ -12,8 +12,9 @@ namespace handcap::kernels {
 namespace {
 
 // p[0..n) = v, exactly memset(p, v, n), without a library call for the
-// short spans of finger patches (a call per row was 4 % of the tracker's
-// time; GCC turns a plain byte loop back into that call). Up to 32 bytes:
+// short spans of finger patches (a call per row cost the tracker time:
+// docs/tuning.md, "Finer refinement steps"; GCC turns a plain byte loop back
+// into that call). Up to 32 bytes:
 // two possibly overlapping stores of the largest word that fits, so no byte
 // outside p[0..n) is written.
 inline void set_span(uint8_t* p, std::size_t n, uint8_t v) noexcept {

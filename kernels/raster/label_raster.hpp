@@ -36,8 +36,8 @@ class LabelRaster {
   // Row y's labelled extent [row_x0(y), row_x1(y)] since the last clear():
   // every labelled pixel of the row lies in it (x1 < x0: none). A tilted
   // finger's rows span a few pixels of a much wider box, so clear() and the
-  // counts walk these extents instead of the touched box (measured on the
-  // bench sequence: count_not_in walks 57 % fewer pixels, count 40 %).
+  // counts walk these extents instead of the touched box (the saving:
+  // docs/tuning.md, "Less refinement work per frame").
   int row_x0(int y) const noexcept { return row_x0_[static_cast<std::size_t>(y)]; }
   int row_x1(int y) const noexcept { return row_x1_[static_cast<std::size_t>(y)]; }
 

@@ -263,7 +263,8 @@ TEST(ArticulationFilter, ManifoldSamplesFollowEqs4To6) {
   // Share of manifold samples: binomial, 5 sd.
   EXPECT_NEAR(m / n, 1.0 - a, 5.0 * std::sqrt(a * (1 - a) / n));
   const MomentStats st = moments(s_values);
-  // (Measured: 2048 manifold samples, s_t 0.666, mean s 0.6696, sd 0.1204.)
+  // (Measured figures: docs/tuning.md, "Figures the unit tests are checked
+  // against".)
   // Mean within 5 standard errors; variance ratio within 5 sd of its sampling
   // distribution (sqrt(2 / m) ~ 0.03 for m ~ 2100).
   EXPECT_NEAR(st.mean, centre.s, 5.0 * fp.sigma_s / std::sqrt(m));
@@ -318,15 +319,15 @@ TEST(ArticulationFilter, AtABasisStateSamplesPickAManifoldFromItUniformly) {
       }
     }
     ASSERT_LT(best, 1e-4) << "sample " << i << " is on no manifold from b_k";
-    if (second < 100.0 * best + 1e-3) continue;  // too close to b_k to tell the lines apart (measured: none)
+    if (second < 100.0 * best + 1e-3) continue;  // too close to b_k to tell the lines apart (docs/tuning.md)
     ++counts[best_m];
     ++identified;
     const double s_k = sp.manifolds()[from_k[best_m]].first == k ? 1.0 : 0.0;
     offsets.push_back(s - s_k);
   }
-  ASSERT_GT(identified, 1900);  // measured 2000 of 2000
+  ASSERT_GT(identified, 1900);  // measured: docs/tuning.md
   // Uniform choice: chi-square with |from_k| - 1 degrees of freedom below its
-  // 99.9% quantile (df 26: 54.05; measured 34.7).
+  // 99.9% quantile (df 26: 54.05; measured: docs/tuning.md).
   const double expect = static_cast<double>(identified) / from_k.size();
   double chi2 = 0.0;
   for (int c : counts) chi2 += (c - expect) * (c - expect) / expect;
@@ -392,10 +393,9 @@ TEST(ArticulationFilter, SameOutputForOneAndTwoThreadsAndForASeed) {
 
 TEST(ArticulationFilter, EstimateMovesTowardTheRenderedArticulation) {
   // Start open, the frame shows "grasp": six SMC steps on the same frame at
-  // least halve the mean joint error, for each method with 150 samples
-  // (measured 25.4 -> manifold 9.9, condensation 10.4, random 9.5 deg; the
-  // best point of the 9-D space plus the start's residual, which reset()
-  // keeps, is 6.9 deg off).
+  // least halve the mean joint error, for each method with 150 samples (no
+  // method can reach 0: the best point of the 9-D space plus the start's
+  // residual, which reset() keeps, is off; measured: docs/tuning.md).
   Scene sc;
   const JointAngles& start = test::named_posture("open");
   const JointAngles truth = clamp_to_limits(sc.model, test::named_posture("grasp"));
@@ -464,8 +464,8 @@ TEST(FilterJointRefiner, RefinesPerturbedFingersAndIgnoresTheThreadCount) {
   EXPECT_GT(evals, 0);
   const double before = mean_abs_joint_error(start, truth), after = mean_abs_joint_error(a, truth);
   std::printf("joint error %.2f -> %.2f deg mean, %d likelihood evaluations\n", before, after, evals);
-  // Measured: 3.50 -> 0.99 deg mean (437 likelihood evaluations), the
-  // perturbed joints back within 4 deg.
+  // The error at least halves and the perturbed joints come back within
+  // 4 deg (measured: docs/tuning.md).
   EXPECT_LT(after, 0.5 * before);
   for (int q = 0; q < 4; ++q) EXPECT_NEAR(a[perturbed[q]], truth[perturbed[q]], 4.0) << "joint " << perturbed[q];
   EXPECT_GT(sc.like.evaluate(sc.pose, a, 0).total, sc.like.evaluate(sc.pose, start, 0).total);
@@ -551,8 +551,8 @@ TEST(FilterJointRefiner, SearchingFromTheBestThreeStartsFindsAHookTheBestStartMi
               ring_error(start), ring_error(one), one[joint_index(kRing, kFlex1)], one[joint_index(kRing, kFlex2)],
               one[joint_index(kRing, kFlex3)], ring_error(three), three[joint_index(kRing, kFlex1)],
               three[joint_index(kRing, kFlex2)], three[joint_index(kRing, kFlex3)]);
-  // Measured: 18.3 deg at the start; one start searched ends at the hooked
-  // start posture (-3 90 60, 19.3 deg off), three end at 5 50 35 (4.9 deg).
+  // One start searched ends at the hooked start posture, three find the
+  // truth (measured: docs/tuning.md).
   EXPECT_GT(ring_error(one), 10.0);
   EXPECT_LT(ring_error(three), 7.0);
   EXPECT_GT(sc.like.evaluate(sc.pose, three, 0).total, sc.like.evaluate(sc.pose, one, 0).total);

@@ -166,9 +166,8 @@ TEST(HandLikelihood, FallsOffWithFingerJointError) {
   // PIP of each finger swept around a half-curled truth ("grasp": PIPs about
   // 50 degrees, mid-range, so both signs of error are reachable): the mean
   // log-likelihood in bins of |error| decreases bin after bin, by at least
-  // 3 nats (measured bin means, index: 269.1 242.8 223.2 206.7; middle 271.9
-  // 254.1 232.6 209.5; ring 268.4 245.4 227.7 204.5; little 263.5 252.1 241.7
-  // 225.6: smallest step 10.4).
+  // 3 nats (measured bin means: docs/tuning.md, "Figures the unit tests are
+  // checked against").
   Scene sc;
   const JointAngles& truth = test::named_posture("grasp");
   const Pose pose = scene_pose();
@@ -212,7 +211,7 @@ TEST(HandLikelihood, OccludedSamplePointContributesNothing) {
   }
   // The reconstruction of the point set agrees with the likelihood's own count.
   ASSERT_EQ(visible, base.visible_points);
-  ASSERT_GE(hidden, 10);  // measured: 105 visible, 45 hidden
+  ASSERT_GE(hidden, 10);  // measured: docs/tuning.md
 
   const int L = sc.like.params().edge.half_length;
   std::set<std::pair<int, int>> on_visible;
@@ -228,7 +227,7 @@ TEST(HandLikelihood, OccludedSamplePointContributesNothing) {
     if (p.hidden())
       for (const auto& px : search_pixels(p, L))
         if (!on_visible.count(px) && in_roi(px)) only_hidden.insert(px);
-  ASSERT_GE(only_hidden.size(), 50u);  // measured 688
+  ASSERT_GE(only_hidden.size(), 50u);  // measured: docs/tuning.md
 
   // Sum of the hidden points' edge terms as if they were visible.
   kernels::PaddedEdgeMapBuffer buf;
@@ -266,7 +265,7 @@ TEST(HandLikelihood, OccludedSamplePointContributesNothing) {
     EXPECT_EQ(t.visible_points, base.visible_points);
     if (value == 255) {
       const double hidden_after = hidden_sum(maps);
-      // Measured 120.4 -> 201.7 nats: 1.8 per hidden point.
+      // More than 1 nat per hidden point (measured: docs/tuning.md).
       EXPECT_GT(hidden_after - hidden_before, 1.0 * hidden);
     }
   }
@@ -280,7 +279,7 @@ TEST(HandLikelihood, OccludedSamplePointContributesNothing) {
     }
   sc.like.prepare_frame(maps);
   EXPECT_GT(changed, 100);
-  // Measured: +218.8 nats over 1731 pixels.
+  // (Measured: docs/tuning.md.)
   EXPECT_GT(sc.like.evaluate(pose, truth, 0).edge, base.edge + 50.0);
   maps.edge = original;
 }
@@ -310,7 +309,7 @@ TEST(HandLikelihood, TermsAddUpAsDocumented) {
     if (dx == 0.0) {
       // At the truth the model covers the silhouette: IoU near 1.
       const double iou = t.overlap_area / (ai + am - t.overlap_area);
-      EXPECT_GT(iou, 0.93);  // measured 0.978 (127 of 150 points visible)
+      EXPECT_GT(iou, 0.93);  // measured: docs/tuning.md
     }
   }
   // Finger masks: the edge terms of single fingers add up to the whole hand's;

@@ -94,7 +94,7 @@ TEST(HandTracker, TracksASyntheticSequenceFromTheTrueInitialState) {
   for (size_t f = 0; f < truth.size(); ++f) {
     EXPECT_EQ(t.results[f].status, TrackStatus::kOk) << "frame " << f;
     EXPECT_EQ(t.results[f].frame, f);
-    EXPECT_GT(t.results[f].score, 0.9) << "frame " << f;  // measured >= 0.949
+    EXPECT_GT(t.results[f].score, 0.9) << "frame " << f;  // measured: docs/tuning.md
     worst_kp = std::max(worst_kp, keypoint_error(model, t.results[f], truth[f]));
   }
   const AccuracyReport acc = evaluate_accuracy(model, truth, t.rows);
@@ -102,18 +102,10 @@ TEST(HandTracker, TracksASyntheticSequenceFromTheTrueInitialState) {
   EXPECT_EQ(acc.not_ok, 0);
   std::printf("joints %.2f deg, keypoints %.2f px (worst frame %.2f), tx %.2f, ty %.2f px, psi %.2f, 3-D rotation %.2f deg\n",
               acc.joints_mean, acc.keypoints, worst_kp, acc.tx, acc.ty, acc.psi, acc.rotation3d);
-  // Measured (x86-64, defaults of 2026-12-17 with converged_tip_px 3):
-  // joints 2.37 deg, keypoints 0.95 px (worst frame 5.83), tx 0.01, ty 0.05
-  // px, psi 0.02, 3-D rotation 0.74 deg. (Faster finger motion is followed
-  // less well: at this speed some seeds reach 8-10 deg, e.g. a hook curl that
-  // the likelihood scores below an MCP flexion of the same projected length.)
-  // These figures are one trajectory of a chaotic search, not a property of
-  // the code: the aarch64 build (FMA, Eigen's NEON kernels, another summation
-  // order) differs from x86-64 in the last bit from the first palm fit on,
-  // the refiner's discrete steps then part ways, and with an earlier default
-  // the same sequence measured joints 4.82 deg, keypoints 1.77 px (worst
-  // 9.13), 3-D rotation 4.37 deg there, against 3.95, 1.50 (6.61) and 1.67
-  // on x86-64.
+  // The accuracy is one trajectory of a chaotic search, not a property of
+  // the code (the aarch64 build parts ways from x86-64 in the last bit), so
+  // the bounds leave a wide margin over the measured figures: docs/tuning.md,
+  // "Figures the unit tests are checked against".
   EXPECT_LT(acc.joints_mean, 5.5);
   EXPECT_LT(acc.keypoints, 2.5);
   EXPECT_LT(worst_kp, 10.0);
@@ -167,9 +159,9 @@ TEST(HandFinder, FindsAnOpenHandAtAnUnknownPlaceTurnAndScale) {
     worst_px = std::max(worst_px, dpx);
     worst_deg = std::max(worst_deg, ddeg);
     worst_scale = std::max(worst_scale, dscale);
-    EXPECT_GT(found.iou, 0.93);  // measured >= 0.972
+    EXPECT_GT(found.iou, 0.93);  // measured: docs/tuning.md
   }
-  // Measured worst: 0.24 px, 0.15 deg, 0.3% scale.
+  // Worst-case bounds (measured: docs/tuning.md).
   EXPECT_LT(worst_px, 2.0);
   EXPECT_LT(worst_deg, 1.5);
   EXPECT_LT(worst_scale, 0.015);
@@ -199,7 +191,7 @@ TEST(HandTracker, AutomaticInitialisationStartsTracking) {
     tracker.track(frames.maps(), f, r);
     const double kp = keypoint_error(model, r, truth[f]);
     EXPECT_EQ(r.status, TrackStatus::kOk) << "frame " << f;
-    EXPECT_LT(kp, 2.0) << "frame " << f;  // measured <= 0.46 px
+    EXPECT_LT(kp, 2.0) << "frame " << f;  // measured: docs/tuning.md
   }
   EXPECT_TRUE(tracker.initialised());
 }
@@ -263,7 +255,7 @@ TEST(HandTracker, BlankFramesGiveNoHandRowsAndTrackingRecovers) {
   FrameResult held;
   held.keypoints = project_keypoints(model, rows[kFirstBlank].pose, rows[kFirstBlank].joints);
   const double held_kp = keypoint_error(model, held, truth[kFirstBlank + kBlank]);
-  // Measured: held 5.69 px; worst ok frame 0.84 px, 4.20 deg.
+  // (Measured: docs/tuning.md.)
   EXPECT_GT(held_kp, 3.0);
   EXPECT_LT(worst_kp, 2.5);
   EXPECT_LT(worst_joints, 8.0);
@@ -332,8 +324,7 @@ TEST(HandTracker, StartedOnTheWrongTiltBranchTheRefinedComparisonFindsTheTrueOne
   const BranchRun without = track_from_the_wrong_branch(model, truth, kFirst, kSettle, kCount, kLast, plain);
   std::printf("wrong branch: %.1f deg off; last frames: refined comparison %.2f deg, plain %.2f deg\n",
               with.start_error, with.final_error, without.final_error);
-  // Measured: 19.2 deg off after the settling frames; then 0.22 deg with the
-  // refined comparison and 20.5 deg with the plain one.
+  // (Measured: docs/tuning.md.)
   ASSERT_GT(with.start_error, 10.0);
   EXPECT_LT(with.final_error, 4.0);
   EXPECT_GT(without.final_error, 10.0);
@@ -344,8 +335,7 @@ TEST(HandTracker, ALaterPassIsKeptOnlyWhenItRaisesTheLikelihood) {
   // is the same computation, so with keep_better_pass the two-pass result
   // scores at least as high. Without it, the second pass (the pose with the
   // fingertips as extra points) lowers the likelihood on some frames
-  // (measured: on 8 of these 10, from the true previous state, with the
-  // second pass run on every frame).
+  // (measured: docs/tuning.md).
   const HandModel& model = default_hand_model();
   const std::vector<PoseRecord> truth = synth::make_motion(model, motion(200, 1, 1.0));
   test::RenderedFrames frames(model, kW, kH, synth::RenderOptions{}, edge_params_for(TrackOptions{}));
