@@ -50,10 +50,14 @@ if(HANDCAP_WITH_LIBCAMERA)
   pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 endif()
 
+# The public API's version header (include/handcap/handcap.hpp includes it).
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/handcap/version.hpp @ONLY)
+
 add_subdirectory(kernels)
 add_subdirectory(engine)
 add_subdirectory(platform)
 add_subdirectory(apps)
+include(cmake/HandcapInstall.cmake)
 
 if(HANDCAP_BUILD_TESTS)
   enable_testing()

@@ -1,6 +1,8 @@
 # The engine: hand model and formats, configuration space, global pose (ICP,
 # factorization), articulation filter, tracker, pipeline, synthesis, evaluation.
 file(GLOB_RECURSE HANDCAP_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# engine/api is the public API's implementation: the shared library below.
+list(FILTER HANDCAP_ENGINE_SOURCES EXCLUDE REGEX ".*/engine/api/.*")
 
 # The staged pipeline engine (rings, frame pool, stage threads, latency
 # histogram) is its own library over the platform's clocks and threads alone,
@@ -43,3 +45,26 @@ target_include_directories(handcap_engine PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE $
 target_link_libraries(handcap_engine
   PUBLIC handcap_pipeline handcap_kernels handcap_platform Eigen3::Eigen opencv_core opencv_imgproc TBB::tbb nlohmann_json::nlohmann_json fmt::fmt
   PRIVATE handcap_options spdlog::spdlog ${HANDCAP_XNNPACK_LIBRARY})
+
+# libhandcap.so, the installed library (include/handcap/handcap.hpp): the
+# public API over everything above, linked in privately. Only the API's
+# symbols are exported (hidden visibility, the static archives' symbols kept
+# local), so a program linking it needs none of the dependencies' headers or
+# flags. handcap::handcap in the build tree as in an installed package.
+add_library(handcap_lib SHARED ${CMAKE_CURRENT_SOURCE_DIR}/api/handcap_api.cpp)
+add_library(handcap::handcap ALIAS handcap_lib)
+target_include_directories(handcap_lib PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(handcap_lib PRIVATE handcap_engine handcap_platform handcap_options)
+target_link_options(handcap_lib PRIVATE -Wl,--exclude-libs,ALL)
+# Every symbol resolved at link time (a sanitizer's runtime comes with the program).
+if(NOT HANDCAP_SANITIZE)
+  target_link_options(handcap_lib PRIVATE -Wl,--no-undefined)
+endif()
+set_target_properties(handcap_lib PROPERTIES
+  OUTPUT_NAME handcap EXPORT_NAME handcap
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

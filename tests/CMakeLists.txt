@@ -29,8 +29,9 @@ target_compile_definitions(handcap_test_support PUBLIC
 add_executable(handcap_tests ${HANDCAP_TEST_SOURCES})
 # PNG::PNG, JPEG::JPEG: test_platform_image.cpp writes the PNG layouts and the
 # CMYK JPEGs the product does not.
-target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_engine handcap_platform GTest::gtest_main
-  PNG::PNG JPEG::JPEG handcap_options)
+# handcap::handcap: test_api.cpp uses the public API through libhandcap.so.
+target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_engine handcap_platform handcap::handcap
+  GTest::gtest_main PNG::PNG JPEG::JPEG handcap_options)
 add_dependencies(handcap_tests handcap)
 # The test binary loads the video plug-in from the build folder
 # (tests/support/test_support.cpp points platform/video at it).
@@ -95,4 +96,12 @@ if(NOT HANDCAP_SANITIZE AND NOT (CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_E
             $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_slow_pipe_write>)
   set_tests_properties(PlatformVideoPlugin.ADyingGStreamerScannerIsARefusedFileNotASignal PROPERTIES TIMEOUT 120)
   add_dependencies(handcap_tests handcap_slow_pipe_write)
+endif()
+
+# The installed package built against from outside (tests/install): not under
+# the sanitizers (the example is built without them) nor in cross builds.
+if(NOT HANDCAP_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME Install.ExampleBuiltAgainstTheInstalledPackageTracksLikeTheProgram
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Install.ExampleBuiltAgainstTheInstalledPackageTracksLikeTheProgram PROPERTIES TIMEOUT 600)
 endif()

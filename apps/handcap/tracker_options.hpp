@@ -10,20 +10,15 @@
 #include "engine/tracker/track_loop.hpp"
 #include "engine/tracker/tracking_pipeline.hpp"
 #include "engine/space/configuration_space.hpp"
+#include "engine/tracker/tracker_config.hpp"
 #include "engine/tracker/tracker_params.hpp"
 #include "platform/net/udp_sink.hpp"
 #include "platform/sources/frame_source.hpp"
 
 namespace handcap::app {
 
-struct TrackerCliOptions {
-  std::string method = "manifold";
-  int particles = 0;  // 0: the method's default
-  int threads = 2;
-  uint64_t seed = 1;
-  int iterations = 2;
-  bool no_refine = false;
-  std::vector<std::string> params;
+// The tracker's choices (engine/tracker/tracker_config.hpp) as options.
+struct TrackerCliOptions : TrackerConfig {
   std::string space_path;
 
   // `every_method`: the command runs all three samplers (compare), so there
@@ -46,17 +41,6 @@ struct TrackerCliOptions {
         ->check(CLI::Validator([](std::string& text) { return tracker_param_error(text); }, "NAME=VALUE"));
   }
 
-  // Default sample counts: the paper's baselines use 5000 (random) and 3000
-  // (CONDENSATION); the manifold method FilterParams' default.
-  static int default_particles(ArticulationMethod m) {
-    switch (m) {
-      case ArticulationMethod::kManifold: return FilterParams{}.particles;
-      case ArticulationMethod::kCondensation: return 3000;
-      case ArticulationMethod::kRandomSearch: return 5000;
-    }
-    return FilterParams{}.particles;
-  }
-
   // The configuration space to track in (loaded once per run).
   const space::ConfigurationSpace& space() {
     if (space_path.empty()) return space::default_space();
@@ -64,16 +48,6 @@ struct TrackerCliOptions {
     return *loaded_space;
   }
   std::shared_ptr<space::ConfigurationSpace> loaded_space;  // shared by copies
-
-  void apply(TrackOptions& o) const {
-    parse_method(method, o.params.filter.method);
-    o.params.filter.particles = particles > 0 ? particles : default_particles(o.params.filter.method);
-    o.params.filter.seed = seed;
-    o.params.iterations = iterations;
-    o.params.refine.enabled = !no_refine;
-    o.threads = threads;
-    for (const auto& p : params) apply_tracker_param(o.params, p);
-  }
 };
 
 // --spin-us of the pipelined commands (PipelineRunOptions::idle_spin_us).

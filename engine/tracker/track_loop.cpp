@@ -33,28 +33,46 @@ void require_colour_for_keypoints(const TrackOptions& options, const platform::S
     throw InputError("learned keypoints need colour frames: configure the source with FrameLayout::kRgb8");
 }
 
+void SequentialTracker::configure(const HandModel& model, const space::ConfigurationSpace& space, int width,
+                                  int height, const TrackOptions& options, const std::optional<PoseRecord>& init) {
+  extractor_.configure(width, height, edge_params_for(options));
+  extractor_.prepare(maps_);
+  grey_.allocate(width, height);
+  use_ = options.keypoints;
+  keypoints_ = use_ != KeypointUse::kOff;
+  colour_.assign(keypoints_ ? static_cast<size_t>(width) * static_cast<size_t>(height) * 3 : 0, 0);
+  if (keypoints_) front_.configure(width, height, options.landmarker);
+  tracker_.configure(model, space, width, height, options.params, options.threads);
+  tracker_.set_given_poses(options.given_poses);
+  init_ = init;
+  restart();
+}
+
+void SequentialTracker::restart() noexcept {
+  if (init_)
+    tracker_.reset(init_->pose, init_->joints);
+  else
+    tracker_.start_searching();  // automatic initialisation
+}
+
+void SequentialTracker::process(uint64_t index, FrameResult& out) noexcept {
+  if (keypoints_) {
+    front_.process(colour_.data(), grey_.data(), observation_);
+    tracker_.set_keypoints(&observation_, use_);
+  }
+  extractor_.process(grey_.view(), maps_);
+  tracker_.track(maps_, index, out);
+}
+
+void SequentialTracker::hold(uint64_t index, FrameResult& out) noexcept {
+  tracker_.hold_frame(index, TrackStatus::kBadFrame, out);
+}
+
 TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& space, const TrackOptions& options,
                               ResultWriter& writer) {
-  const int w = in.info.width, h = in.info.height;
-  kernels::EdgeExtractor extractor;
-  extractor.configure(w, h, edge_params_for(options));
-  kernels::EdgeMaps maps;
-  extractor.prepare(maps);
-  kernels::GreyImage frame;
-  frame.allocate(w, h);
   require_colour_for_keypoints(options, in.info);
-  const bool keypoints = options.keypoints != KeypointUse::kOff;
-  std::vector<uint8_t> colour(keypoints ? in.info.frame_bytes() : 0);
-  KeypointFrontEnd front;
-  if (keypoints) front.configure(w, h, options.landmarker);
-  KeypointObservation observation;
-  HandTracker tracker;
-  tracker.configure(in.model, space, w, h, options.params, options.threads);
-  tracker.set_given_poses(options.given_poses);
-  if (in.init)
-    tracker.reset(in.init->pose, in.init->joints);
-  else
-    tracker.start_searching();  // automatic initialisation
+  SequentialTracker tracker;
+  tracker.configure(in.model, space, in.info.width, in.info.height, options, in.init);
 
   TrackSummary sum;
   FrameResult result;
@@ -68,7 +86,7 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
       sum.interrupted = true;
       break;
     }
-    const platform::FrameStatus st = in.source->read(keypoints ? colour.data() : frame.data(), meta);
+    const platform::FrameStatus st = in.source->read(tracker.input(), meta);
     if (st == platform::FrameStatus::kEndOfStream) break;
     if (st == platform::FrameStatus::kDeviceLost) {
       sum.device_lost = true;
@@ -84,16 +102,12 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
     }
     const int64_t start = platform::steady_now_ns();
     last_frame_ns = start;
+    const auto index = static_cast<uint64_t>(meta.index + options.first_index);
     if (st == platform::FrameStatus::kBadFrame) {
-      tracker.hold_frame(static_cast<uint64_t>(meta.index + options.first_index), TrackStatus::kBadFrame, result);
+      tracker.hold(index, result);
       ++sum.bad;
     } else {
-      if (keypoints) {
-        front.process(colour.data(), frame.data(), observation);
-        tracker.set_keypoints(&observation, options.keypoints);
-      }
-      extractor.process(frame.view(), maps);
-      tracker.track(maps, static_cast<uint64_t>(meta.index + options.first_index), result);
+      tracker.process(index, result);
     }
     const double ms = (platform::steady_now_ns() - start) * 1e-6;
     total_ms += ms;
@@ -106,7 +120,7 @@ TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& s
       case TrackStatus::kPoseFailed: ++sum.pose_failed; break;
       case TrackStatus::kBadFrame: break;
     }
-    const kernels::GreyView view = frame.view();
+    const kernels::GreyView view = tracker.grey();
     if (!writer.write(result, st == platform::FrameStatus::kOk ? &view : nullptr, ms)) sum.output_ok = false;
     ++sum.frames;
     if (options.progress) options.progress(sum.frames, in.info.frame_count);

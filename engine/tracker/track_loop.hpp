@@ -5,6 +5,8 @@
 #pragma once
 
 #include <functional>
+#include <optional>
+#include <vector>
 
 #include "engine/keypoints/hand_landmarker.hpp"
 #include "engine/space/configuration_space.hpp"
@@ -68,6 +70,42 @@ class KeypointFrontEnd {
   HandLandmarker landmarker_;
   HandLandmarks landmarks_;
   LandmarkerStatus status_ = LandmarkerStatus::kNoHand;
+};
+
+// One frame after another as track_sequential runs them: the learned front
+// end (when options.keypoints is not kOff), the edge extraction and the
+// divide-and-conquer tracker. Sized in configure(); process() and hold()
+// allocate nothing. The caller writes each frame into input() first.
+class SequentialTracker {
+ public:
+  // `space` and options.given_poses are borrowed (must outlive the object);
+  // `model` is copied. `init` empty: automatic initialisation.
+  void configure(const HandModel& model, const space::ConfigurationSpace& space, int width, int height,
+                 const TrackOptions& options, const std::optional<PoseRecord>& init);
+  // Back to the configured start.
+  void restart() noexcept;
+  // Where the next frame goes, contiguous: RGB (width * height * 3 bytes)
+  // when keypoints run, else grey (width * height).
+  uint8_t* input() noexcept { return keypoints_ ? colour_.data() : grey_.data(); }
+  bool colour_input() const noexcept { return keypoints_; }
+  // Tracks the frame in input().
+  void process(uint64_t index, FrameResult& out) noexcept;
+  // A frame that could not be read: the estimate is held (TrackStatus::kBadFrame).
+  void hold(uint64_t index, FrameResult& out) noexcept;
+  // The grey frame last processed.
+  kernels::GreyView grey() const noexcept { return grey_.view(); }
+
+ private:
+  kernels::EdgeExtractor extractor_;
+  kernels::EdgeMaps maps_;
+  kernels::GreyImage grey_;
+  std::vector<uint8_t> colour_;
+  bool keypoints_ = false;
+  KeypointUse use_ = KeypointUse::kOff;
+  KeypointFrontEnd front_;
+  KeypointObservation observation_;
+  HandTracker tracker_;
+  std::optional<PoseRecord> init_;
 };
 
 // The edge stage's settings for a tracker configuration.
