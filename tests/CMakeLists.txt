@@ -104,4 +104,16 @@ if(NOT HANDCAP_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   add_test(NAME Install.ExampleBuiltAgainstTheInstalledPackageTracksLikeTheProgram
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   set_tests_properties(Install.ExampleBuiltAgainstTheInstalledPackageTracksLikeTheProgram PROPERTIES TIMEOUT 600)
+  if(HANDCAP_PYTHON_BUILT)
+    set_tests_properties(Install.ExampleBuiltAgainstTheInstalledPackageTracksLikeTheProgram PROPERTIES
+      ENVIRONMENT "HANDCAP_PYTHON=${HANDCAP_PYTHON_EXECUTABLE}")
+  endif()
+endif()
+
+# The Python module's tests (tests/python, pytest from Debian's python3-pytest).
+if(HANDCAP_PYTHON_BUILT)
+  add_test(NAME Python.Module COMMAND ${HANDCAP_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(Python.Module PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;HANDCAP_BINARY=$<TARGET_FILE:handcap>;PYTHONDONTWRITEBYTECODE=1")
+  add_dependencies(handcap_tests handcap_python)
 endif()

@@ -5,6 +5,8 @@
 # both run on a synthetic sequence made by the installed `handcap synth`.
 # Their rows must be those of the installed `handcap track` on the same
 # sequence, column for column (frame, pose, joints, status) and text for text.
+# With HANDCAP_PYTHON set (an interpreter), the installed Python module must
+# import from the prefix alone and give the same rows.
 #   check_install.sh BUILD_DIR SOURCE_DIR [FRAMES]
 set -eu
 build=$1
@@ -45,6 +47,22 @@ rows=$(($(wc -l <"$work/expected.csv") - 1))
 [ "$rows" -eq "$frames" ] || fail "handcap track wrote $rows rows for $frames frames"
 cmp -s "$work/expected.csv" "$work/cmake.csv" || { diff "$work/expected.csv" "$work/cmake.csv" | head -5 >&2; fail "example (CMake) differs from handcap track"; }
 cmp -s "$work/expected.csv" "$work/pc.csv" || { diff "$work/expected.csv" "$work/pc.csv" | head -5 >&2; fail "example (pkg-config) differs from handcap track"; }
+if [ -n "${HANDCAP_PYTHON:-}" ]; then
+  PYTHONPATH="$work/p/lib/python3/dist-packages" "$HANDCAP_PYTHON" - "$work/seq" >"$work/py.csv" <<'EOF' || fail "installed Python module failed"
+import sys
+import handcap
+source = handcap.Source(sys.argv[1])
+tracker = handcap.Tracker(source.tracker_settings())
+print(",".join(("frame",) + handcap.POSE_FIELDS + handcap.JOINT_NAMES + ("status",)))
+for index, frame in source:
+    r = tracker.process(frame, index)
+    p = r.pose
+    print(",".join([str(r.frame), "%.4f" % p[0], "%.4f" % p[1], "%.6f" % p[2]] + ["%.8f" % q for q in p[3:]] +
+                   ["%.4f" % a for a in r.joints] + [r.status]))
+EOF
+  cmp -s "$work/expected.csv" "$work/py.csv" || { diff "$work/expected.csv" "$work/py.csv" | head -5 >&2; fail "installed Python module differs from handcap track"; }
+  python_note=", Python"
+fi
 ok=$(grep -c ',ok$' "$work/cmake.csv" || true)
 [ "$ok" -gt 0 ] || fail "no frame tracked ok"
-echo "check_install: $rows rows, $ok ok, identical from CMake, pkg-config and handcap track"
+echo "check_install: $rows rows, $ok ok, identical from CMake, pkg-config${python_note:-} and handcap track"
