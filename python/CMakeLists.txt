@@ -9,6 +9,14 @@ if(NOT Python3_FOUND OR NOT pybind11_FOUND)
   message(STATUS "handcap: no Python module (needs python3-dev and python3-pybind11)")
   return()
 endif()
+# The module needs NumPy where it is imported; an interpreter without it (a
+# pyenv or venv one found before Debian's) gets no module, and says so.
+execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy" RESULT_VARIABLE _numpy_rc OUTPUT_QUIET ERROR_QUIET)
+if(NOT _numpy_rc EQUAL 0)
+  message(STATUS "handcap: no Python module (${Python3_EXECUTABLE} cannot import numpy; "
+                 "python3-numpy, or -DPython3_EXECUTABLE=/usr/bin/python3)")
+  return()
+endif()
 set(HANDCAP_PYTHON_BUILT ON PARENT_SCOPE)
 set(HANDCAP_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} PARENT_SCOPE)
 pybind11_add_module(handcap_python MODULE ${CMAKE_CURRENT_SOURCE_DIR}/handcap_module.cpp)

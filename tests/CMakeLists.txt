@@ -112,6 +112,10 @@ endif()
 
 # The Python module's tests (tests/python, pytest from Debian's python3-pytest).
 if(HANDCAP_PYTHON_BUILT)
+  execute_process(COMMAND ${HANDCAP_PYTHON_EXECUTABLE} -c "import pytest" RESULT_VARIABLE _pytest_rc OUTPUT_QUIET ERROR_QUIET)
+  if(NOT _pytest_rc EQUAL 0)
+    message(WARNING "handcap: ${HANDCAP_PYTHON_EXECUTABLE} cannot import pytest (python3-pytest): Python.Module fails")
+  endif()
   add_test(NAME Python.Module COMMAND ${HANDCAP_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(Python.Module PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;HANDCAP_BINARY=$<TARGET_FILE:handcap>;PYTHONDONTWRITEBYTECODE=1")
