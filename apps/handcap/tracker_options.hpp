@@ -31,10 +31,10 @@ struct TrackerCliOptions : TrackerConfig {
                    every_method ? "Samples per frame of the manifold method (default 40); the baselines keep the "
                                   "paper's (CONDENSATION 3000, random 5000)"
                                 : "Samples per frame (default: manifold 40, condensation 3000, random 5000)")
-        ->check(CLI::Range(1, 100000));
-    sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, 256));
+        ->check(CLI::Range(1, kMaxParticles));
+    sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, kMaxThreads));
     sub.add_option("--seed", seed, "Random seed (same seed, same output, any thread count)")->capture_default_str();
-    sub.add_option("--iterations", iterations, "Divide-and-conquer passes per frame")->capture_default_str()->check(CLI::Range(1, 8));
+    sub.add_option("--iterations", iterations, "Divide-and-conquer passes per frame")->capture_default_str()->check(CLI::Range(1, kMaxIterations));
     sub.add_flag("--no-refine", no_refine, "Skip the joint-space refinement (the paper's method alone)");
     sub.add_option("--space", space_path, "Configuration space (space.json from learn-space; default: the shipped one)");
     sub.add_option("--param", params, "Set a tracker parameter NAME=VALUE (repeatable; `handcap params` lists them)")

@@ -124,10 +124,7 @@ Tracker& Tracker::operator=(Tracker&&) noexcept = default;
 
 void Tracker::configure(const TrackerSettings& s) {
   at_boundary([&] {
-    if (s.width < kMinFrameSide || s.height < kMinFrameSide || s.width > kMaxFrameSide || s.height > kMaxFrameSide)
-      throw InputError("frames of " + std::to_string(s.width) + "x" + std::to_string(s.height) +
-                       ": the tracker needs " + std::to_string(kMinFrameSide) + " to " +
-                       std::to_string(kMaxFrameSide) + " px a side");
+    check_frame_sides("tracker settings", s.width, s.height);
     const int use = static_cast<int>(s.keypoints);
     if (use < 0 || use > static_cast<int>(Keypoints::kOn)) throw InputError("keypoints: not kOff, kInit or kOn");
     auto impl = std::make_unique<Impl>();
@@ -170,29 +167,24 @@ const TrackerSettings& Tracker::settings() const noexcept {
 }
 
 bool Tracker::process(const ImageView& f, std::uint64_t index, HandResult& out) noexcept {
-  if (!impl_) {
-    out = HandResult{};
-    out.frame = index;
-    out.status = HandStatus::kBadFrame;
-    return false;
-  }
-  const int64_t start = platform::steady_now_ns();
-  const int w = impl_->settings.width, h = impl_->settings.height;
   const int fmt = static_cast<int>(f.format);
   const bool format_ok = fmt == 0 || fmt == 1;
-  const int ch = format_ok ? channels(f.format) : 0;
-  const bool fits = format_ok && f.data != nullptr && f.width == w && f.height == h &&
-                    f.stride >= static_cast<std::ptrdiff_t>(w) * ch &&
-                    (impl_->tracker.colour_input() ? f.format == PixelFormat::kRgb8 : true);
+  const bool fits = impl_ && format_ok && f.data != nullptr && f.width == impl_->settings.width &&
+                    f.height == impl_->settings.height &&
+                    f.stride >= static_cast<std::ptrdiff_t>(f.width) * channels(f.format) &&
+                    (!impl_->tracker.colour_input() || f.format == PixelFormat::kRgb8);
   if (!fits) {
     skip(index, out);
     return false;
   }
+  const int64_t start = platform::steady_now_ns();
+  const int w = f.width, h = f.height;
+  const bool colour = impl_->tracker.colour_input();
   uint8_t* dst = impl_->tracker.input();
-  const size_t row_bytes = static_cast<size_t>(w) * (impl_->tracker.colour_input() ? 3 : 1);
+  const size_t row_bytes = static_cast<size_t>(w) * (colour ? 3 : 1);
   for (int y = 0; y < h; ++y) {
     const uint8_t* src = f.data + static_cast<std::ptrdiff_t>(y) * f.stride;
-    if (!impl_->tracker.colour_input() && f.format == PixelFormat::kRgb8)
+    if (!colour && f.format == PixelFormat::kRgb8)
       platform::image::rgb_to_grey(src, w, 1, dst + static_cast<size_t>(y) * row_bytes);
     else
       std::memcpy(dst + static_cast<size_t>(y) * row_bytes, src, row_bytes);
@@ -224,7 +216,6 @@ struct Source::Impl {
   TrackInput input;
   std::vector<uint8_t> buffer;  // one frame, sized in open()
   PixelFormat format = PixelFormat::kRgb8;
-  bool started = false;
 };
 
 Source::Source() = default;
@@ -250,8 +241,7 @@ void Source::open(const std::string& spec, PixelFormat format) {
     impl->format = format;
     impl->buffer.assign(impl->input.info.frame_bytes(), 0);
     impl->input.source->start();
-    impl->started = true;
-    impl_ = std::move(impl);
+    impl_ = std::move(impl);  // set only once started: close() stops every open source
   });
 }
 
@@ -298,7 +288,7 @@ ReadStatus Source::read(Frame& frame) noexcept {
 }
 
 void Source::close() noexcept {
-  if (impl_ && impl_->started && impl_->input.source) impl_->input.source->stop();
+  if (impl_) impl_->input.source->stop();
   impl_.reset();
 }
 

@@ -22,6 +22,12 @@ bool is_sequence_folder(const std::string& input) {
 }
 }  // namespace
 
+void check_frame_sides(const std::string& what, int width, int height) {
+  if (width < kMinFrameSide || height < kMinFrameSide || width > kMaxFrameSide || height > kMaxFrameSide)
+    throw InputError(fmt::format("{}: frames of {}x{}; the tracker needs {} to {} px a side", what, width, height,
+                                 kMinFrameSide, kMaxFrameSide));
+}
+
 TrackInput open_track_input(const std::string& input, const std::string& hand_path, const std::string& init_path,
                             const platform::SourceOptions& options, bool colour_without_init) {
   TrackInput in;
@@ -79,10 +85,7 @@ TrackInput open_track_input(const std::string& input, const std::string& hand_pa
                      : platform::open_source(source_spec, source_options);
   in.info = in.source->configure();
   const std::string what = in.sequence ? input : in.info.description;
-  if (in.info.width < kMinFrameSide || in.info.height < kMinFrameSide || in.info.width > kMaxFrameSide ||
-      in.info.height > kMaxFrameSide)
-    throw InputError(fmt::format("{}: frames of {}x{}; the tracker needs {} to {} px a side", what, in.info.width,
-                                 in.info.height, kMinFrameSide, kMaxFrameSide));
+  check_frame_sides(what, in.info.width, in.info.height);
   if (in.init) check_pose_in_view(*in.init, in.model, in.info.width, in.info.height, init);
   return in;
 }

@@ -31,6 +31,9 @@ struct TrackInput {
 // windows); frames outside [kMinFrameSide, kMaxFrameSide] are an input error.
 inline constexpr int kMinFrameSide = 16;
 inline constexpr int kMaxFrameSide = 8192;
+// Throws InputError ("WHAT: frames of WxH; the tracker needs 16 to 8192 px a
+// side") when a side is outside [kMinFrameSide, kMaxFrameSide].
+void check_frame_sides(const std::string& what, int width, int height);
 
 // `input`: a sequence folder (or its sequence.json) or a source spec.
 // `hand_path` / `init_path` override the sequence's (empty: the sequence's, or

@@ -1,5 +1,7 @@
 #include "engine/tracker/tracker_config.hpp"
 
+#include <fmt/format.h>
+
 #include "engine/tracker/tracker_params.hpp"
 #include "platform/errors.hpp"
 
@@ -17,11 +19,13 @@ int TrackerConfig::default_particles(ArticulationMethod m) noexcept {
 void TrackerConfig::apply(TrackOptions& o) const {
   if (!parse_method(method, o.params.filter.method))
     throw InputError("method: " + method + ": not one of manifold, condensation, random");
-  if (threads < 1 || threads > 256) throw InputError("threads: " + std::to_string(threads) + ": out of range [1, 256]");
-  if (iterations < 1 || iterations > 8)
-    throw InputError("iterations: " + std::to_string(iterations) + ": out of range [1, 8]");
-  if (particles < 0 || particles > 100000)
-    throw InputError("particles: " + std::to_string(particles) + ": out of range [0, 100000]");
+  const auto check = [](const char* name, int value, int lo, int hi) {
+    if (value < lo || value > hi)
+      throw InputError(fmt::format("{}: {}: out of range [{}, {}]", name, value, lo, hi));
+  };
+  check("threads", threads, 1, kMaxThreads);
+  check("iterations", iterations, 1, kMaxIterations);
+  check("particles", particles, 0, kMaxParticles);
   o.params.filter.particles = particles > 0 ? particles : default_particles(o.params.filter.method);
   o.params.filter.seed = seed;
   o.params.iterations = iterations;

@@ -15,6 +15,11 @@
 namespace handcap {
 
 struct TrackerConfig {
+  // Bounds apply() enforces, which the command line checks while parsing.
+  static constexpr int kMaxThreads = 256;
+  static constexpr int kMaxIterations = 8;
+  static constexpr int kMaxParticles = 100000;
+
   std::string method = "manifold";  // manifold (the paper's, section 4), condensation, random
   int particles = 0;                // 0: the method's default (default_particles)
   int threads = 2;                  // weighting arena concurrency, >= 1
@@ -29,8 +34,8 @@ struct TrackerConfig {
 
   // Sets o.params.filter (method, particles, seed), o.params.iterations,
   // o.params.refine.enabled, o.threads and every NAME=VALUE. Throws
-  // InputError for an unknown method, a thread count below 1 or a bad
-  // parameter (apply_tracker_param's message).
+  // InputError for an unknown method, a count outside its bounds above or a
+  // bad parameter (apply_tracker_param's message).
   void apply(TrackOptions& o) const;
 };
 
