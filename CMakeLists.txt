@@ -1,6 +1,7 @@
 # handcap: real-time hand motion capture (Lin, Wu & Huang) as a streaming engine.
 # Top level: kernels (pure image/likelihood kernels), engine (model, pose, filter,
-# tracker, pipeline), platform (sources, clocks, threads), apps (thin mains), tests.
+# tracker, pipeline), platform (sources, clocks, threads; sinks above the engine),
+# apps (thin mains), tests.
 cmake_minimum_required(VERSION 3.25)
 project(handcap VERSION 0.1.0 DESCRIPTION "Hand motion capture engine" LANGUAGES C CXX ASM)
 
@@ -50,6 +51,8 @@ find_package(PkgConfig REQUIRED)
 if(HANDCAP_WITH_LIBCAMERA)
   pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 endif()
+# MQTT 3.1.1 client for the results sink (platform/sinks/mqtt_sink.hpp).
+pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 
 # The public API's version header (include/handcap/handcap.hpp includes it).
 configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/handcap/version.hpp @ONLY)
@@ -57,6 +60,7 @@ configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/handcap/versio
 add_subdirectory(kernels)
 add_subdirectory(engine)
 add_subdirectory(platform)
+add_subdirectory(platform/sinks)
 add_subdirectory(apps)
 include(cmake/HandcapInstall.cmake)
 if(HANDCAP_WITH_PYTHON AND NOT CMAKE_CROSSCOMPILING AND NOT HANDCAP_SANITIZE)

@@ -121,8 +121,9 @@ if ! apt-cache show --no-all-versions cmake >/dev/null 2>&1; then apt-get update
 host_tools_regex='^(build-essential|cmake|ninja-build|pkg-config|pkgconf|ccache|clang(-[0-9]+)?|lld(-[0-9]+)?|llvm(-[0-9]+)?|flatbuffers-compiler|libflatbuffers-dev)$'
 packages=(crossbuild-essential-arm64 cmake ninja-build pkg-config qemu-user libc6:arm64 flatbuffers-compiler libflatbuffers-dev)
 libraries=()
-# The Python module is not cross-built (CMakeLists.txt): its packages stay out.
-native_only_regex='^python3-(dev|numpy|pybind11|pytest)$'
+# The Python module is not cross-built (CMakeLists.txt) and the MQTT check runs
+# native only (tests/CMakeLists.txt): their packages stay out.
+native_only_regex='^(python3-(dev|numpy|pybind11|pytest)|mosquitto|mosquitto-clients)$'
 for pkg in $(sed 's/#.*//' .ci/packages.txt); do
   [[ $pkg =~ $host_tools_regex || $pkg =~ $native_only_regex ]] || libraries+=("$pkg")
 done

@@ -1,8 +1,10 @@
 # Platform layer: frame sources (sequence files, video, V4L2, libcamera),
-# clocks, threads, terminal and network sinks.
+# clocks, threads, terminal. The result sinks (platform/sinks) are their own
+# library over the engine's results (platform/sinks/CMakeLists.txt).
 file(GLOB_RECURSE HANDCAP_PLATFORM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 # The video plug-in is its own module (below), not part of the static library.
 list(FILTER HANDCAP_PLATFORM_SOURCES EXCLUDE REGEX ".*/video/plugin/.*")
+list(FILTER HANDCAP_PLATFORM_SOURCES EXCLUDE REGEX ".*/platform/sinks/.*")
 # Clocks and threads are their own small library: the pipeline engine
 # (engine/pipeline) needs them and nothing else of the platform.
 file(GLOB HANDCAP_PLATFORM_CORE_SOURCES CONFIGURE_DEPENDS

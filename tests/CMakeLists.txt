@@ -30,7 +30,7 @@ add_executable(handcap_tests ${HANDCAP_TEST_SOURCES})
 # PNG::PNG, JPEG::JPEG: test_platform_image.cpp writes the PNG layouts and the
 # CMYK JPEGs the product does not.
 # handcap::handcap: test_api.cpp uses the public API through libhandcap.so.
-target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_engine handcap_platform handcap::handcap
+target_link_libraries(handcap_tests PRIVATE handcap_test_support handcap_sinks handcap_engine handcap_platform handcap::handcap
   GTest::gtest_main PNG::PNG JPEG::JPEG handcap_options)
 add_dependencies(handcap_tests handcap)
 # The test binary loads the video plug-in from the build folder
@@ -107,6 +107,23 @@ if(NOT HANDCAP_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   if(HANDCAP_PYTHON_BUILT)
     set_tests_properties(Install.ExampleBuiltAgainstTheInstalledPackageTracksLikeTheProgram PROPERTIES
       ENVIRONMENT "HANDCAP_PYTHON=${HANDCAP_PYTHON_EXECUTABLE}")
+  endif()
+endif()
+
+# --mqtt against a real broker on loopback (tests/mqtt): Debian's mosquitto
+# and mosquitto-clients (.ci/packages.txt). Native builds only (the broker is
+# a build-machine program; an emulated handcap would time the outage wrong).
+if(NOT HANDCAP_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
+  find_program(HANDCAP_MOSQUITTO mosquitto PATHS /usr/sbin /usr/local/sbin)
+  find_program(HANDCAP_MOSQUITTO_SUB mosquitto_sub)
+  find_program(HANDCAP_MOSQUITTO_PUB mosquitto_pub)
+  if(HANDCAP_MOSQUITTO AND HANDCAP_MOSQUITTO_SUB AND HANDCAP_MOSQUITTO_PUB)
+    add_test(NAME Mqtt.TrackPublishesEveryFrameAndOutlivesABrokerRestart
+      COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/mqtt/check_mqtt.sh $<TARGET_FILE:handcap>
+              ${HANDCAP_MOSQUITTO} ${HANDCAP_MOSQUITTO_SUB} ${HANDCAP_MOSQUITTO_PUB})
+    set_tests_properties(Mqtt.TrackPublishesEveryFrameAndOutlivesABrokerRestart PROPERTIES TIMEOUT 180)
+  else()
+    message(WARNING "handcap: mosquitto or mosquitto-clients not found: the MQTT broker test is not run")
   endif()
 endif()
 

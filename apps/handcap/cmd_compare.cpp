@@ -28,6 +28,7 @@
 #include "engine/eval/accuracy.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "platform/errors.hpp"
+#include "platform/sinks/result_writer.hpp"
 #include "platform/terminal/progress.hpp"
 
 namespace handcap::app {

@@ -12,6 +12,7 @@
 #include "engine/eval/plots.hpp"
 #include "engine/synth/synth.hpp"
 #include "platform/errors.hpp"
+#include "platform/sinks/result_writer.hpp"
 #include "platform/terminal/progress.hpp"
 
 namespace handcap::app {

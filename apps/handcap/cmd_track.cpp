@@ -15,12 +15,15 @@
 #include "platform/terminal/signals.hpp"
 #include "platform/errors.hpp"
 #include "platform/terminal/progress.hpp"
+#include "platform/sinks/result_writer.hpp"
 
 namespace handcap::app {
 namespace {
 
 struct TrackArgs {
-  std::string input, source, hand, init, out = "-", overlay, pose_from, udp;
+  std::string input, source, hand, init, out = "-", overlay, pose_from, udp, mqtt;
+  int mqtt_qos = 0;
+  double replay_fps = 0;
   TrackerCliOptions tracker;
   bool sequential = false;
   double stall_timeout_s = 10.0;
@@ -33,13 +36,12 @@ struct TrackArgs {
   bool live_out = false;
 };
 
-// --keypoints: "auto" runs the networks when the start is automatic (no
-// initial state given) and leaves the paper's manual start alone.
+// --keypoints: "auto" is default_keypoint_use() (engine/tracker/track_input.hpp).
 KeypointUse keypoint_use(const std::string& choice, const TrackInput& in) {
   if (choice == "on") return KeypointUse::kFull;
   if (choice == "init") return KeypointUse::kInit;
   if (choice == "off") return KeypointUse::kOff;
-  return in.init ? KeypointUse::kOff : KeypointUse::kFull;
+  return default_keypoint_use(in);
 }
 
 // The images of a folder of stills (or of a glob), sorted by name: their
@@ -64,7 +66,8 @@ std::vector<std::string> list_stills(const std::string& input) {
 
 // --stills: every image is its own one-frame input, started afresh.
 int run_stills(TrackArgs& a, const std::string& input) {
-  if (!a.overlay.empty() || !a.udp.empty()) throw CLI::ValidationError("--stills", "takes neither --overlay nor --udp");
+  if (!a.overlay.empty() || !a.udp.empty() || !a.mqtt.empty() || a.replay_fps > 0)
+    throw CLI::ValidationError("--stills", "takes none of --overlay, --udp, --mqtt, --replay-fps");
   const std::vector<std::string> files = list_stills(input);
   TrackOptions opts;
   a.tracker.apply(opts);
@@ -97,6 +100,21 @@ int run_stills(TrackArgs& a, const std::string& input) {
   return platform::stop_signalled() ? exit_code::kInterrupted : exit_code::kOk;
 }
 
+// A broker that was away costs messages, not the run (mqtt_sink.hpp): the
+// count of each fate, on one line.
+void report_mqtt(const ResultWriter& writer) {
+  const platform::MqttSinkStats m = writer.mqtt_stats();
+  const std::string line =
+      fmt::format("mqtt {}: {} of {} messages sent; not sent: {} offline, {} queue full, {} lost, {} failed; "
+                  "{} connections, {} disconnections",
+                  writer.mqtt_peer(), m.sent, m.published, m.dropped_offline, m.dropped_full, m.lost, m.failed,
+                  m.connects, m.disconnects);
+  if (m.not_sent() > 0)
+    spdlog::warn("{}", line);
+  else
+    spdlog::info("{}", line);
+}
+
 int run_track(TrackArgs& a) {
   const std::string input = a.source.empty() ? a.input : a.source;
   if (input.empty()) throw CLI::ValidationError("SEQ_DIR", "give a sequence folder or --source SPEC");
@@ -106,6 +124,10 @@ int run_track(TrackArgs& a) {
   // The networks see colour: the source delivers it whenever they will run.
   platform::SourceOptions source_options = a.source_options;
   if (a.keypoints == "on" || a.keypoints == "init") source_options.layout = platform::FrameLayout::kRgb8;
+  if (a.replay_fps > 0) {
+    source_options.fps = a.replay_fps;
+    source_options.paced = true;
+  }
   TrackInput in = open_track_input(input, a.hand, a.init, source_options, a.keypoints == "auto");
   TrackOptions opts;
   a.tracker.apply(opts);
@@ -128,12 +150,23 @@ int run_track(TrackArgs& a) {
                  {"truth CSV", in.truth_path}},
                 in.source.get());
   if (a.live_out && a.out == "-") throw CLI::ValidationError("--live-out", "needs --out FILE");
+  if (a.replay_fps > 0 && in.info.live) throw CLI::ValidationError("--replay-fps", "is for files; a camera sets its own pace");
   ResultWriter writer;
   writer.open(a.out, a.overlay, in.model, in.info.width, in.info.height, in.info.fps,
               a.live_out ? platform::OutputFile::Mode::kInPlace : platform::OutputFile::Mode::kReplace);
   if (!a.udp.empty()) {
     writer.add_udp(a.udp);
     spdlog::info("sending one JSON line per frame to udp {}", writer.udp_peer());
+  }
+  if (!a.mqtt.empty()) {
+    platform::MqttOptions mqtt;
+    mqtt.qos = a.mqtt_qos;
+    writer.add_mqtt(a.mqtt, mqtt);
+    if (writer.mqtt_stats().connects > 0)
+      spdlog::info("publishing one JSON message per frame to mqtt {} (QoS {})", writer.mqtt_peer(), a.mqtt_qos);
+    else
+      spdlog::warn("mqtt {}: broker not reached yet, retrying in the background (frames until then are not sent)",
+                   writer.mqtt_peer());
   }
   platform::Progress progress("track", in.info.frame_count > 0 ? in.info.frame_count : 0);
   opts.progress = [&](long long done, long long) { progress.update(done); };
@@ -166,6 +199,7 @@ int run_track(TrackArgs& a) {
     else
       spdlog::debug("udp {}: {} datagrams sent", writer.udp_peer(), u.sent);
   }
+  if (!a.mqtt.empty()) report_mqtt(writer);
   spdlog::info("{} frames: {} ok, {} lost, {} no hand, {} searching, {} pose failed, {} bad; {:.2f} ms per frame (max {:.2f}), {:.1f} s",
                s.frames, s.ok, s.lost, s.no_hand, s.searching, s.pose_failed, s.bad, s.track_ms_mean, s.track_ms_max,
                s.wall_seconds);
@@ -201,6 +235,18 @@ const RegisterCommand reg(
       sub.add_option("--udp", a->udp,
                      "Also send each row as one JSON line per UDP datagram to HOST:PORT (PORT alone: 127.0.0.1)")
           ->check(udp_target_validator());
+      sub.add_option("--mqtt", a->mqtt,
+                     "Also publish each row as one JSON message to an MQTT broker, HOST[:PORT]/TOPIC (port 1883); "
+                     "a broker away costs messages (counted at the end), not the run")
+          ->check(mqtt_target_validator());
+      sub.add_option("--mqtt-qos", a->mqtt_qos,
+                     "MQTT delivery: 0 = at most once (dropped while the broker is away), 1 = at least once "
+                     "(queued, up to 64, and resent after reconnecting)")
+          ->capture_default_str()->check(CLI::IsMember({0, 1}));
+      sub.add_option("--replay-fps", a->replay_fps,
+                     "Deliver a sequence or video file's frames at this rate, like a camera (latency and live-sink "
+                     "tests); default: as fast as they decode")
+          ->check(CLI::Range(0.1, 1000.0));
       add_source_limit_options(sub, a->source_options);
       sub.add_option("--stall-timeout", a->stall_timeout_s,
                      "Live sources: end the run (exit 4) after this many seconds without a frame; 0 = wait forever")

@@ -12,7 +12,8 @@
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/tracker_config.hpp"
 #include "engine/tracker/tracker_params.hpp"
-#include "platform/net/udp_sink.hpp"
+#include "platform/sinks/mqtt_sink.hpp"
+#include "platform/sinks/udp_sink.hpp"
 #include "platform/sources/frame_source.hpp"
 
 namespace handcap::app {
@@ -88,6 +89,20 @@ inline CLI::Validator udp_target_validator() {
         }
       },
       "HOST:PORT");
+}
+
+// --mqtt's HOST[:PORT]/TOPIC checked while the command line is parsed (exit 2).
+inline CLI::Validator mqtt_target_validator() {
+  return CLI::Validator(
+      [](std::string& text) {
+        try {
+          platform::parse_mqtt_target(text);
+          return std::string();
+        } catch (const std::exception& e) {
+          return std::string(e.what());
+        }
+      },
+      "HOST[:PORT]/TOPIC");
 }
 
 // The frame sources' resource limits (platform::SourceOptions).

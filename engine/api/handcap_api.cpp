@@ -258,7 +258,10 @@ TrackerSettings Source::tracker_settings() const {
   s.width = in.info.width;
   s.height = in.info.height;
   s.hand_model = in.hand_path;
-  s.keypoints = (impl_->format == PixelFormat::kRgb8 && !in.init) ? Keypoints::kOn : Keypoints::kOff;
+  // The networks see colour: a grey source gets the paper's tracker alone.
+  s.keypoints = (impl_->format == PixelFormat::kRgb8 && default_keypoint_use(in) == KeypointUse::kFull)
+                    ? Keypoints::kOn
+                    : Keypoints::kOff;
   if (in.init) {
     s.has_start = true;
     s.start_pose = to_hand_pose(in.init->pose);

@@ -54,7 +54,7 @@ TrackInput open_track_input(const std::string& input, const std::string& hand_pa
       else
         throw InputError(full + ": cannot split the frame pattern from its folder");
       frames_name = full;
-      fps = spec.fps;
+      fps = options.fps > 0 ? options.fps : spec.fps;  // a replay paced at another rate
     } else {
       source_spec = "file:" + spec.path_of(spec.video);
     }

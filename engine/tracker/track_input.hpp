@@ -12,6 +12,7 @@
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
 #include "engine/model/hand_model.hpp"
+#include "engine/tracker/keypoint_fit.hpp"
 #include "platform/sources/frame_source.hpp"
 
 namespace handcap {
@@ -45,5 +46,13 @@ void check_frame_sides(const std::string& what, int width, int height);
 // else options.layout. Throws InputError / DeviceError.
 TrackInput open_track_input(const std::string& input, const std::string& hand_path, const std::string& init_path,
                             const platform::SourceOptions& options = {}, bool colour_without_init = false);
+
+// The keypoint use an input gets when none is asked for (`--keypoints auto`,
+// the public API's Source::tracker_settings()): the networks guide the tracker
+// when its start is automatic (no initial state); the paper's manual start
+// (an initial state given) runs the paper's tracker alone.
+inline KeypointUse default_keypoint_use(const TrackInput& in) noexcept {
+  return in.init ? KeypointUse::kOff : KeypointUse::kFull;
+}
 
 }  // namespace handcap

@@ -69,7 +69,7 @@ void SequentialTracker::hold(uint64_t index, FrameResult& out) noexcept {
 }
 
 TrackSummary track_sequential(TrackInput& in, const space::ConfigurationSpace& space, const TrackOptions& options,
-                              ResultWriter& writer) {
+                              ResultSink& writer) {
   require_colour_for_keypoints(options, in.info);
   SequentialTracker tracker;
   tracker.configure(in.model, space, in.info.width, in.info.height, options, in.init);

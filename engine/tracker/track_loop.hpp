@@ -11,7 +11,7 @@
 #include "engine/keypoints/hand_landmarker.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/hand_tracker.hpp"
-#include "engine/tracker/result_writer.hpp"
+#include "engine/tracker/result_sink.hpp"
 #include "engine/tracker/track_input.hpp"
 #include "kernels/edges/edge_extractor.hpp"
 
@@ -117,6 +117,6 @@ void require_colour_for_keypoints(const TrackOptions& options, const platform::S
 // Runs `input` to its end through `writer`. `input.init` must be set (or the
 // automatic initialisation takes over, engine/tracker/auto_init.hpp).
 TrackSummary track_sequential(TrackInput& input, const space::ConfigurationSpace& space, const TrackOptions& options,
-                              ResultWriter& writer);
+                              ResultSink& writer);
 
 }  // namespace handcap

@@ -12,7 +12,8 @@
 // - resampling: HandTracker::resampling_step (estimate, resample, refine,
 //   fingertips), sending the frame back to the pose stage for the next
 //   divide-and-conquer pass, then end_frame;
-// - output: the result writer (CSV, overlay) and the optional FrameSink.
+// - output: the result sink (engine/tracker/result_sink.hpp; the program's
+//   writes CSV, overlay, UDP, MQTT) and the optional FrameSink.
 // The tracker state flows from frame to frame, so its three stages form a
 // sequential section: frame k+1 enters the pose stage once frame k left the
 // resampling stage; capture, edges and output overlap with it.
@@ -78,7 +79,7 @@ struct PipelineRunOptions {
   int idle_spin_us = kAutoSpin;
   PinThreads pin = PinThreads::kAuto;
   FrameSink sink;                  // optional
-  ResultWriter* writer = nullptr;  // optional (borrowed)
+  ResultSink* writer = nullptr;  // optional (borrowed)
 };
 
 struct PipelineRunResult {

@@ -17,7 +17,8 @@
 #include <nlohmann/json.hpp>
 
 #include "platform/errors.hpp"
-#include "platform/net/udp_sink.hpp"
+#include "platform/sinks/json_line.hpp"
+#include "platform/sinks/udp_sink.hpp"
 #include "tests/unit/test_platform_alloc.hpp"
 
 using namespace handcap;

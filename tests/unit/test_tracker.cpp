@@ -19,7 +19,7 @@
 #include "engine/synth/synth.hpp"
 #include "engine/tracker/auto_init.hpp"
 #include "engine/tracker/hand_tracker.hpp"
-#include "engine/tracker/result_writer.hpp"
+#include "platform/sinks/result_writer.hpp"
 #include "engine/tracker/track_input.hpp"
 #include "engine/tracker/track_loop.hpp"
 #include "kernels/random/counter_rng.hpp"

@@ -11,7 +11,7 @@
 #include "engine/model/hand_model.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/synth/synth.hpp"
-#include "engine/tracker/result_writer.hpp"
+#include "platform/sinks/result_writer.hpp"
 #include "engine/tracker/tracking_pipeline.hpp"
 #include "kernels/random/counter_rng.hpp"
 #include "platform/sources/memory_source.hpp"

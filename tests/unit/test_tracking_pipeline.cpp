@@ -11,7 +11,7 @@
 #include "engine/model/hand_model.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/synth/synth.hpp"
-#include "engine/tracker/result_writer.hpp"
+#include "platform/sinks/result_writer.hpp"
 #include "engine/tracker/track_input.hpp"
 #include "engine/tracker/tracking_pipeline.hpp"
 #include "platform/thread/thread_util.hpp"

@@ -1,4 +1,4 @@
-#include "engine/tracker/result_writer.hpp"
+#include "platform/sinks/result_writer.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -7,6 +7,7 @@
 
 #include "engine/eval/overlay.hpp"
 #include "platform/errors.hpp"
+#include "platform/sinks/result_json.hpp"
 #include "platform/video/video_io.hpp"
 
 namespace handcap {
@@ -44,56 +45,8 @@ void ResultWriter::open(const std::string& csv_path, const std::string& overlay_
 
 void ResultWriter::add_udp(const std::string& target) { udp_.configure(target); }
 
-std::string_view ResultWriter::format_json(const FrameResult& r, double latency_ms) noexcept {
-  // Significant digits at least as fine as the CSV's fixed decimals for any
-  // sensible magnitude (px < 1e5, degrees < 1e3).
-  platform::JsonLine& j = line_;
-  j.clear();
-  j.begin_object();
-  j.key("frame");
-  j.value(static_cast<long long>(r.frame));
-  j.key("status");
-  j.value(status_text(r.status));
-  const Eigen::Quaterniond q = quaternion_from_rotation(r.pose.R);
-  j.key("pose");
-  j.begin_object();
-  j.key("tx");
-  j.value(r.pose.tx, 9);
-  j.key("ty");
-  j.value(r.pose.ty, 9);
-  j.key("s");
-  j.value(r.pose.s, 9);
-  j.key("qw");
-  j.value(q.w(), 9);
-  j.key("qx");
-  j.value(q.x(), 9);
-  j.key("qy");
-  j.value(q.y(), 9);
-  j.key("qz");
-  j.value(q.z(), 9);
-  j.end_object();
-  j.key("joints");
-  j.begin_object();
-  for (int k = 0; k < kJoints; ++k) {
-    j.key(kJointColumns[static_cast<size_t>(k)]);
-    j.value(r.joints[static_cast<size_t>(k)], 7);
-  }
-  j.end_object();
-  j.key("keypoints");
-  j.begin_array();
-  for (const Eigen::Vector2d& k : r.keypoints) {
-    j.begin_array();
-    j.value(k.x(), 8);
-    j.value(k.y(), 8);
-    j.end_array();
-  }
-  j.end_array();
-  j.key("score");
-  j.value(r.score, 6);
-  j.key("latency_ms");
-  j.value(latency_ms, 6);
-  j.end_object();
-  return j.finish();
+void ResultWriter::add_mqtt(const std::string& target, const platform::MqttOptions& options) {
+  mqtt_.configure(target, options);
 }
 
 bool ResultWriter::write(const FrameResult& r, const kernels::GreyView* image, double latency_ms) noexcept {
@@ -105,9 +58,13 @@ bool ResultWriter::write(const FrameResult& r, const kernels::GreyView* image, d
   // Keypoints only where this frame was tracked (formats.md section 3).
   const bool tracked = r.status == TrackStatus::kOk;
   if (!csv_.write(record_, tracked ? &r.keypoints : nullptr, latency_ms)) ok_ = false;
-  if (udp_.is_open()) {
-    const std::string_view text = format_json(r, latency_ms);
-    if (!text.empty()) udp_.send(text);  // an overflowed line (cannot happen at 8 kB) is simply not sent
+  if (udp_.is_open() || mqtt_.is_open()) {
+    // An overflowed line (cannot happen at 8 kB) is simply not sent.
+    const std::string_view text = format_result_json(line_, r, latency_ms);
+    if (!text.empty()) {
+      if (udp_.is_open()) udp_.send(text);
+      if (mqtt_.is_open()) mqtt_.publish(text.substr(0, text.size() - 1));  // one message: no line end
+    }
   }
   // A frame of another size than opened is dropped, as the encoder would.
   if (video_ && image && !image->empty() && image->width == overlay_bgr_.cols && image->height == overlay_bgr_.rows) {
@@ -153,6 +110,7 @@ std::string ResultWriter::error_message() const {
 
 bool ResultWriter::close_outputs() noexcept {
   udp_.close();
+  mqtt_.close(kMqttDrainMs);
   if (video_) {
     if (!video_->close()) {
       ok_ = false;
