@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/handcap/command.hpp"
+#include "apps/handcap/debug_maps.hpp"
 #include "apps/handcap/output_checks.hpp"
 #include "apps/handcap/tracker_options.hpp"
 #include "engine/space/configuration_space.hpp"
@@ -24,6 +25,8 @@ struct TrackArgs {
   std::string input, source, hand, init, out = "-", overlay, pose_from, udp, mqtt;
   int mqtt_qos = 0;
   double replay_fps = 0;
+  std::string debug_maps;
+  int debug_every = 10;
   TrackerCliOptions tracker;
   bool sequential = false;
   double stall_timeout_s = 10.0;
@@ -81,6 +84,7 @@ int run_stills(TrackArgs& a, const std::string& input) {
     inputs.push_back(open_track_input("dir:" + f, a.hand, "auto", colour));
     check_outputs({{"--out", a.out}}, {{"hand model", inputs.back().hand_path}}, inputs.back().source.get());
   }
+  if (!a.debug_maps.empty()) opts.inspect_maps = debug_maps_writer(a.debug_maps, 1);  // every still
   ResultWriter writer;
   writer.open(a.out, "", inputs[0].model, inputs[0].info.width, inputs[0].info.height, 1.0);
   platform::install_stop_signals();
@@ -150,6 +154,10 @@ int run_track(TrackArgs& a) {
                  {"truth CSV", in.truth_path}},
                 in.source.get());
   if (a.live_out && a.out == "-") throw CLI::ValidationError("--live-out", "needs --out FILE");
+  if (!a.debug_maps.empty()) {
+    a.sequential = true;  // the pictures are taken between the stages of one thread
+    opts.inspect_maps = debug_maps_writer(a.debug_maps, a.debug_every);
+  }
   if (a.replay_fps > 0 && in.info.live) throw CLI::ValidationError("--replay-fps", "is for files; a camera sets its own pace");
   ResultWriter writer;
   writer.open(a.out, a.overlay, in.model, in.info.width, in.info.height, in.info.fps,
@@ -243,6 +251,11 @@ const RegisterCommand reg(
                      "MQTT delivery: 0 = at most once (dropped while the broker is away), 1 = at least once "
                      "(queued, up to 64, and resent after reconnecting)")
           ->capture_default_str()->check(CLI::IsMember({0, 1}));
+      sub.add_option("--debug-maps", a->debug_maps,
+                     "Write pictures of what the tracker sees (frame, hand probability, silhouette, edges) into this "
+                     "folder, one PNG per --debug-every frames (runs --sequential)");
+      sub.add_option("--debug-every", a->debug_every, "--debug-maps: a picture every N frames")
+          ->capture_default_str()->check(CLI::Range(1, 1000000));
       sub.add_option("--replay-fps", a->replay_fps,
                      "Deliver a sequence or video file's frames at this rate, like a camera (latency and live-sink "
                      "tests); default: as fast as they decode")

@@ -325,7 +325,7 @@ LikelihoodTerms HandLikelihood::evaluate_finger(const Pose& pose, const JointAng
   add_finger_points(s, f, pose.s, label_at);
   finish_edge_terms(s, t);
   t.keypoints = keypoint_term(pose, s.geometry, 1u << f);
-  t.total = t.edge + t.area + t.overlap + t.keypoints;
+  t.total = params_.image_weight * (t.edge + t.area + t.overlap) + t.keypoints;
   return t;
 }
 
@@ -347,7 +347,7 @@ LikelihoodTerms HandLikelihood::evaluate(const Pose& pose, const JointAngles& jo
     if (finger_mask & (1u << f)) add_finger_points(s, f, pose.s, label_at);
   finish_edge_terms(s, t);
   t.keypoints = keypoint_term(pose, s.geometry, finger_mask);
-  t.total = t.edge + t.area + t.overlap + t.keypoints;
+  t.total = params_.image_weight * (t.edge + t.area + t.overlap) + t.keypoints;
   return t;
 }
 

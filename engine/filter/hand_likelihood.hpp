@@ -44,6 +44,10 @@ struct LikelihoodParams {
   double sigma_area_frac = 0.15;  // sigma_a as a fraction of the image silhouette area
   double overlap_weight = 0.4;    // nats per mismatched low-resolution pixel (0: paper only): 0.1 per image pixel
   double temperature = 1.0;       // log-likelihoods are divided by this for weighting
+  // Weight of the image terms (edges, area, overlap: eq. 8) in the total;
+  // 0 leaves the learned keypoints and the priors alone (the ablation of
+  // docs/real.md), 1 is the paper's likelihood (with the keypoints beside).
+  double image_weight = 1.0;
   // Cost in nats of each visible sample point: -log q, q the probability that
   // the edge of a visible point goes undetected. The paper's factor
   // 1 + C sum(...) is the likelihood ratio divided by q; with hidden points

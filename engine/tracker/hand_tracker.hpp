@@ -31,6 +31,7 @@
 #include "engine/io/pose_csv.hpp"
 #include "engine/pose/palm_pose_estimator.hpp"
 #include "engine/space/configuration_space.hpp"
+#include "engine/tracker/image_observer.hpp"
 #include "engine/tracker/auto_init.hpp"
 #include "engine/tracker/keypoint_fit.hpp"
 #include "kernels/edges/edge_maps.hpp"
@@ -62,6 +63,7 @@ struct TrackerParams {
   double joint_velocity = 0.0;    // constant-velocity prediction of the joint angles (0: none; measured: it amplifies noise)
   double lost_iou = 0.45;         // silhouette IoU below this: the frame is marked lost
   AutoInitParams auto_init;
+  SceneParams scene;  // the edge stage in real scenes (image_observer.hpp)
   // Loss handling (beyond the paper): after this many lost / hand-less frames
   // in a row the tracker searches again, first from the last good state
   // re-placed on the silhouette, then for an open hand (0: never).

@@ -13,6 +13,9 @@ kernels::EdgeParams edge_params_for(const TrackOptions& options) {
   kernels::EdgeParams p = options.edges;
   // Only the nearest-edge ICP reads the distance transform.
   p.distance_transform = options.params.pose.icp.matching == EdgeMatching::kNearestEdge;
+  p.scene_edge_quantile = options.params.scene.edge_quantile;
+  p.scene_low_ratio = options.params.scene.edge_low_ratio;
+  p.colour_edge_contrast = options.params.scene.colour_edge_contrast;
   return p;
 }
 
@@ -35,20 +38,24 @@ void require_colour_for_keypoints(const TrackOptions& options, const platform::S
 
 void SequentialTracker::configure(const HandModel& model, const space::ConfigurationSpace& space, int width,
                                   int height, const TrackOptions& options, const std::optional<PoseRecord>& init) {
-  extractor_.configure(width, height, edge_params_for(options));
-  extractor_.prepare(maps_);
-  grey_.allocate(width, height);
   use_ = options.keypoints;
   keypoints_ = use_ != KeypointUse::kOff;
+  // Real scenes: the keypoints place the hand for the colour silhouette
+  // when they are observations of every frame (kFull).
+  observer_.configure(width, height, edge_params_for(options), options.params.scene, use_ == KeypointUse::kFull);
+  observer_.prepare(maps_);
+  grey_.allocate(width, height);
   colour_.assign(keypoints_ ? static_cast<size_t>(width) * static_cast<size_t>(height) * 3 : 0, 0);
   if (keypoints_) front_.configure(width, height, options.landmarker);
   tracker_.configure(model, space, width, height, options.params, options.threads);
   tracker_.set_given_poses(options.given_poses);
   init_ = init;
+  inspect_ = options.inspect_maps;
   restart();
 }
 
 void SequentialTracker::restart() noexcept {
+  observer_.restart();
   if (init_)
     tracker_.reset(init_->pose, init_->joints);
   else
@@ -60,7 +67,8 @@ void SequentialTracker::process(uint64_t index, FrameResult& out) noexcept {
     front_.process(colour_.data(), grey_.data(), observation_);
     tracker_.set_keypoints(&observation_, use_);
   }
-  extractor_.process(grey_.view(), maps_);
+  observer_.observe(keypoints_ ? colour_.data() : nullptr, grey_.view(), keypoints_ ? &observation_ : nullptr, maps_);
+  if (inspect_) inspect_(index, keypoints_ ? colour_.data() : nullptr, grey_.view(), maps_);
   tracker_.track(maps_, index, out);
 }
 

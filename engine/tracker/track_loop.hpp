@@ -11,6 +11,7 @@
 #include "engine/keypoints/hand_landmarker.hpp"
 #include "engine/space/configuration_space.hpp"
 #include "engine/tracker/hand_tracker.hpp"
+#include "engine/tracker/image_observer.hpp"
 #include "engine/tracker/result_sink.hpp"
 #include "engine/tracker/track_input.hpp"
 #include "kernels/edges/edge_extractor.hpp"
@@ -53,6 +54,11 @@ struct TrackOptions {
   // Added to every frame index written (a folder of stills run one image at
   // a time: the image's index in the folder). Sequential runs only.
   long long first_index = 0;
+  // Sequential runs only: called after each frame's edge stage with what the
+  // tracker is about to see (`rgb` null for grey input); for pictures of the
+  // observations (handcap track --debug-maps). Must not throw.
+  std::function<void(uint64_t index, const uint8_t* rgb, const kernels::GreyView& grey, const kernels::EdgeMaps& maps)>
+      inspect_maps;
 };
 
 // The learned front end of one frame: the colour frame's grey plane for the
@@ -96,7 +102,7 @@ class SequentialTracker {
   kernels::GreyView grey() const noexcept { return grey_.view(); }
 
  private:
-  kernels::EdgeExtractor extractor_;
+  ImageObserver observer_;
   kernels::EdgeMaps maps_;
   kernels::GreyImage grey_;
   std::vector<uint8_t> colour_;
@@ -106,6 +112,7 @@ class SequentialTracker {
   KeypointObservation observation_;
   HandTracker tracker_;
   std::optional<PoseRecord> init_;
+  std::function<void(uint64_t, const uint8_t*, const kernels::GreyView&, const kernels::EdgeMaps&)> inspect_;
 };
 
 // The edge stage's settings for a tracker configuration.

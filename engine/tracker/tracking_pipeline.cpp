@@ -37,6 +37,7 @@ struct TrackerFrame {
 struct TrackerContext {
   HandTracker tracker;
   kernels::EdgeParams edge_params;
+  SceneParams scene;
   KeypointUse keypoints = KeypointUse::kOff;
   LandmarkerParams landmarker;
   int width = 0, height = 0;
@@ -121,17 +122,21 @@ class EdgeStage final : public pipeline::Stage<TrackerFrame> {
   explicit EdgeStage(TrackerContext& ctx) : ctx_(ctx) {}
   std::string_view name() const noexcept override { return "edges"; }
   void configure(pipeline::StageSetup<TrackerFrame>& setup) override {
-    extractor_.configure(ctx_.width, ctx_.height, ctx_.edge_params);
-    setup.for_each_payload([&](TrackerFrame& f) { extractor_.prepare(f.edges); });
+    colour_ = ctx_.keypoints == KeypointUse::kFull;
+    observer_.configure(ctx_.width, ctx_.height, ctx_.edge_params, ctx_.scene, colour_);
+    setup.for_each_payload([&](TrackerFrame& f) { observer_.prepare(f.edges); });
   }
   StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
-    if (f.payload.capture == platform::FrameStatus::kOk) extractor_.process(f.payload.grey.view(), f.payload.edges);
+    TrackerFrame& t = f.payload;
+    if (t.capture == platform::FrameStatus::kOk)
+      observer_.observe(colour_ ? t.colour.data() : nullptr, t.grey.view(), colour_ ? &t.keypoints : nullptr, t.edges);
     return StageStatus::kOk;
   }
 
  private:
   TrackerContext& ctx_;
-  kernels::EdgeExtractor extractor_;
+  ImageObserver observer_;
+  bool colour_ = false;
 };
 
 class PoseStage final : public pipeline::Stage<TrackerFrame> {
@@ -262,6 +267,7 @@ PipelineRunResult track_pipelined(platform::FrameSource& source, const platform:
   ctx->width = info.width;
   ctx->height = info.height;
   ctx->edge_params = edge_params_for(options);
+  ctx->scene = options.params.scene;
   require_colour_for_keypoints(options, info);
   ctx->keypoints = options.keypoints;
   ctx->landmarker = options.landmarker;

@@ -60,7 +60,7 @@ bool maps_fit(const EdgeMaps& m, int width, int height, float max_distance, bool
   const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   const std::size_t nd = distance_maps ? n : 0;
   return m.width == width && m.height == height && m.max_distance == max_distance && m.smooth.size() == n && m.gx.size() == n && m.gy.size() == n &&
-         m.magnitude.size() == n && m.edge.size() == n && m.silhouette.size() == n && m.distance.size() == nd &&
+         m.magnitude.size() == n && m.edge.size() == n && m.silhouette.size() == n && m.hand_probability.size() == n && m.distance.size() == nd &&
          m.nearest.size() == nd;
 }
 
@@ -80,6 +80,9 @@ void EdgeExtractor::configure(int width, int height, const EdgeParams& params) {
           "need 0 < edge_low_sigmas <= edge_high_sigmas");
   require(params.edge_low_min >= 0 && params.edge_high_min >= params.edge_low_min,
           "need 0 <= edge_low_min <= edge_high_min");
+  require(params.scene_edge_quantile > 0.f && params.scene_edge_quantile < 1.f, "scene_edge_quantile must be in (0, 1)");
+  require(params.colour_edge_contrast >= 0 && params.colour_edge_contrast <= 255, "colour_edge_contrast must be in [0, 255]");
+  require(params.scene_low_ratio > 0.f && params.scene_low_ratio <= 1.f, "scene_low_ratio must be in (0, 1]");
   require(params.max_distance >= 1.f && params.max_distance <= static_cast<float>(kMaxDistanceCap),
           "max_distance must be in [1, 127]");
   params_ = params;
@@ -144,13 +147,19 @@ uint8_t EdgeExtractor::silhouette_threshold(const GreyView& image, const Backgro
   return static_cast<uint8_t>(std::min(t, 254));
 }
 
+bool EdgeExtractor::fits(const GreyView& image, const EdgeMaps& out) const noexcept {
+  return !image.empty() && image.width == width_ && image.height == height_ && image.stride >= image.width &&
+         maps_fit(out, width_, height_, params_.max_distance, params_.distance_transform);
+}
+
 EdgeStatus EdgeExtractor::process(const GreyView& image, EdgeMaps& out) noexcept {
   if (!configured_) return EdgeStatus::kNotConfigured;
-  if (image.empty() || image.width != width_ || image.height != height_ || image.stride < image.width ||
-      !maps_fit(out, width_, height_, params_.max_distance, params_.distance_transform))
-    return EdgeStatus::kBadSize;
+  if (!fits(image, out)) return EdgeStatus::kBadSize;
   const bool simd = path_ == KernelPath::kSimd;
   const int W = width_;
+  // A scene frame before wrote hand probabilities in its roi.
+  if (out.scene) reset_outside<uint8_t>(out.hand_probability.data(), W, out.roi, PixelBox{}, 0);
+  out.scene = false;
 
   // (1) Silhouette against the estimated background.
   const Background bg = estimate_background(image);
@@ -172,9 +181,91 @@ EdgeStatus EdgeExtractor::process(const GreyView& image, EdgeMaps& out) noexcept
   out.noise_sigma = bg.sigma;
   out.silhouette_threshold = threshold;
 
-  // (2) Region of interest; reset what the previous frame wrote outside it.
+  // (2) Region of interest.
   const PixelBox roi = status == EdgeStatus::kOk ? grown(out.silhouette_box, params_.roi_margin, W, height_)
                                                  : PixelBox{0, 0, W - 1, height_ - 1};
+  edges_in(image, roi, bg.sigma, false, out);
+  return status;
+}
+
+EdgeStatus EdgeExtractor::process_scene(const GreyView& grey, const RgbView& rgb, const HandRegion& region,
+                                        const HandColourModel& colour, EdgeMaps& out) noexcept {
+  if (!configured_) return EdgeStatus::kNotConfigured;
+  if (!fits(grey, out) || rgb.width != width_ || rgb.height != height_ || rgb.empty() ||
+      rgb.stride < 3 * static_cast<std::ptrdiff_t>(rgb.width))
+    return EdgeStatus::kBadSize;
+  if (!region.valid) return process(grey, out);
+  const int W = width_;
+  const PixelBox roi{std::clamp(region.box.x0, 0, W - 1), std::clamp(region.box.y0, 0, height_ - 1),
+                     std::clamp(region.box.x1, 0, W - 1), std::clamp(region.box.y1, 0, height_ - 1)};
+  // (1) Hand probability and silhouette inside the roi; what the previous
+  // frame wrote elsewhere is cleared.
+  reset_outside<uint8_t>(out.hand_probability.data(), W, out.scene ? out.roi : PixelBox{}, roi, 0);
+  reset_outside<uint8_t>(out.silhouette.data(), W, out.silhouette_box, PixelBox{}, 0);
+  colour.probability(rgb, roi, out.hand_probability.data(), W);
+  int area = 0;
+  PixelBox box{W, height_, -1, -1};
+  for (int y = roi.y0; y <= roi.y1; ++y) {
+    const uint8_t* p = out.hand_probability.data() + static_cast<std::ptrdiff_t>(y) * W;
+    uint8_t* s = out.silhouette.data() + static_cast<std::ptrdiff_t>(y) * W;
+    for (int x = roi.x0; x <= roi.x1; ++x) {
+      if (p[x] < 128 || region.beyond_wrist(static_cast<float>(x), static_cast<float>(y))) continue;
+      s[x] = 255;
+      ++area;
+      box.x0 = std::min(box.x0, x), box.y0 = std::min(box.y0, y);
+      box.x1 = std::max(box.x1, x), box.y1 = std::max(box.y1, y);
+    }
+  }
+  EdgeStatus status = EdgeStatus::kOk;
+  out.silhouette_area = area;
+  out.silhouette_box = area > 0 ? box : PixelBox{};
+  if (area < params_.min_silhouette_area) {
+    reset_outside<uint8_t>(out.silhouette.data(), W, out.silhouette_box, PixelBox{}, 0);
+    out.silhouette_area = 0;
+    out.silhouette_box = PixelBox{};
+    status = EdgeStatus::kEmpty;
+  }
+  out.scene = true;
+  out.background_level = 0.f;
+  out.silhouette_threshold = 128;
+  // (2)-(6) in the hand's box, thresholds from its own magnitudes.
+  edges_in(grey, roi, 0.f, true, out);
+  out.noise_sigma = 0.f;
+  // Edges of the hand's outline separate hand colour from the rest: an edge
+  // pixel is kept where the colour silhouette's boundary passes within 2 px
+  // (its 5x5 neighbourhood holds P(hand) on both sides of 1/2, spanning at
+  // least colour_edge_contrast); scene texture and creases inside the hand
+  // are dropped, and so is the forearm beyond the wrist.
+  if (params_.colour_edge_contrast > 0) {
+    const int c = params_.colour_edge_contrast;
+    int count = 0;
+    for (int y = roi.y0; y <= roi.y1; ++y) {
+      uint8_t* e = out.edge.data() + static_cast<std::ptrdiff_t>(y) * W;
+      for (int x = roi.x0; x <= roi.x1; ++x) {
+        if (e[x] == 0) continue;
+        int lo = 255, hi = 0;
+        for (int v = std::max(roi.y0, y - 2); v <= std::min(roi.y1, y + 2); ++v) {
+          const uint8_t* p = out.hand_probability.data() + static_cast<std::ptrdiff_t>(v) * W;
+          for (int u = std::max(roi.x0, x - 2); u <= std::min(roi.x1, x + 2); ++u) {
+            lo = std::min<int>(lo, p[u]);
+            hi = std::max<int>(hi, p[u]);
+          }
+        }
+        if (hi < 128 || lo >= 128 || hi - lo < c || region.beyond_wrist(static_cast<float>(x), static_cast<float>(y)))
+          e[x] = 0;
+        else
+          ++count;
+      }
+    }
+    out.edge_count = count;
+  }
+  return status;
+}
+
+void EdgeExtractor::edges_in(const GreyView& image, const PixelBox& roi, float noise_sigma, bool from_roi,
+                             EdgeMaps& out) noexcept {
+  const bool simd = path_ == KernelPath::kSimd;
+  const int W = width_;
   reset_outside<uint8_t>(out.smooth.data(), W, out.roi, roi, 0);
   reset_outside<int16_t>(out.gx.data(), W, out.roi, roi, 0);
   reset_outside<int16_t>(out.gy.data(), W, out.roi, roi, 0);
@@ -191,11 +282,36 @@ EdgeStatus EdgeExtractor::process(const GreyView& image, EdgeMaps& out) noexcept
     sobel3_scalar(out.smooth.data(), W, out.gx.data(), out.gy.data(), out.magnitude.data(), W, roi, scratch_);
   }
 
-  // (5) Canny with thresholds from the noise estimate.
-  const double gradient_noise = kGradientNoiseGain * bg.sigma;
-  const int low = std::max(params_.edge_low_min, static_cast<int>(std::lround(params_.edge_low_sigmas * gradient_noise)));
-  const int high = std::max({low, params_.edge_high_min,
-                             static_cast<int>(std::lround(params_.edge_high_sigmas * gradient_noise))});
+  // (5) Canny with thresholds from the noise estimate, or (real scenes) from
+  // the quantile of the roi's magnitudes (bins of 8).
+  int low = 0, high = 0;
+  if (from_roi) {
+    histogram_.fill(0);
+    uint64_t total = 0;
+    for (int y = roi.y0; y <= roi.y1; ++y) {
+      const uint16_t* m = out.magnitude.data() + static_cast<std::ptrdiff_t>(y) * W;
+      for (int x = roi.x0; x <= roi.x1; ++x) ++histogram_[std::min<std::size_t>(255, m[x] >> 3)];
+      total += static_cast<uint64_t>(roi.x1 - roi.x0 + 1);
+    }
+    const double want = std::clamp(static_cast<double>(params_.scene_edge_quantile), 0.0, 1.0) * static_cast<double>(total);
+    uint64_t cumulative = 0;
+    int bin = 255;
+    for (int b = 0; b < 256; ++b) {
+      cumulative += histogram_[static_cast<std::size_t>(b)];
+      if (static_cast<double>(cumulative) >= want) {
+        bin = b;
+        break;
+      }
+    }
+    high = std::max(params_.edge_high_min, 8 * bin + 4);
+    low = std::max(params_.edge_low_min,
+                   static_cast<int>(std::lround(std::clamp(params_.scene_low_ratio, 0.f, 1.f) * static_cast<float>(high))));
+    high = std::max(high, low);
+  } else {
+    const double gradient_noise = kGradientNoiseGain * noise_sigma;
+    low = std::max(params_.edge_low_min, static_cast<int>(std::lround(params_.edge_low_sigmas * gradient_noise)));
+    high = std::max({low, params_.edge_high_min, static_cast<int>(std::lround(params_.edge_high_sigmas * gradient_noise))});
+  }
   const CannyResult canny =
       simd ? canny_simd(out.gx.data(), out.gy.data(), out.magnitude.data(), W, roi, low, high, out.edge.data(), scratch_)
            : canny_scalar(out.gx.data(), out.gy.data(), out.magnitude.data(), W, roi, low, high, out.edge.data(),
@@ -221,7 +337,6 @@ EdgeStatus EdgeExtractor::process(const GreyView& image, EdgeMaps& out) noexcept
       distance_transform_scalar(out.edge.data(), W, dist_box, out.max_distance, out.distance.data(),
                                 out.nearest.data(), scratch_);
   }
-  return status;
 }
 
 }  // namespace handcap::kernels

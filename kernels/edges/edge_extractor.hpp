@@ -20,6 +20,7 @@
 #include <array>
 #include <cstdint>
 
+#include "kernels/colour/hand_colour.hpp"
 #include "kernels/edges/edge_kernels.hpp"
 #include "kernels/edges/edge_maps.hpp"
 #include "kernels/image/grey_image.hpp"
@@ -60,6 +61,15 @@ struct EdgeParams {
   // prepare() leaves `distance` and `nearest` empty (nearest-edge ICP needs it on).
   float max_distance = 32.f;
   bool distance_transform = true;
+  // Real scenes (process_scene): Canny's high threshold is this quantile of
+  // the gradient magnitudes inside the roi, the low one this share of it
+  // (with the floors above).
+  float scene_edge_quantile = 0.85f;
+  float scene_low_ratio = 0.5f;
+  // Real scenes: an edge pixel is kept only where the colour silhouette's
+  // boundary passes within 2 px, P(hand) spanning at least this much (of
+  // 255) over its 5x5 neighbourhood (0: every edge).
+  int colour_edge_contrast = 64;
 };
 
 // Which implementation process() runs: the SIMD kernels, or their scalar
@@ -76,6 +86,15 @@ class EdgeExtractor {
   void prepare(EdgeMaps& maps) const;
   // Fills `out` from `image` (the configured size, any stride). No allocation.
   EdgeStatus process(const GreyView& image, EdgeMaps& out) noexcept;
+  // Real scenes (beyond the paper's clean background): the roi is
+  // `region.box` (where the learned keypoints put the hand); the silhouette
+  // is P(hand) >= 1/2 of `colour` inside it, the forearm cut at the wrist
+  // (HandRegion::beyond_wrist), so no area or moment takes it in; the Canny
+  // thresholds follow the gradient magnitudes inside the roi
+  // (EdgeParams::scene_edge_quantile), which scene structure elsewhere cannot
+  // inflate. `rgb` is the frame `grey` was made from. No allocation.
+  EdgeStatus process_scene(const GreyView& grey, const RgbView& rgb, const HandRegion& region,
+                           const HandColourModel& colour, EdgeMaps& out) noexcept;
 
   void set_kernel_path(KernelPath path) noexcept { path_ = path; }
   KernelPath kernel_path() const noexcept { return path_; }
@@ -90,6 +109,10 @@ class EdgeExtractor {
   };
   Background estimate_background(const GreyView& image) noexcept;
   uint8_t silhouette_threshold(const GreyView& image, const Background& bg) noexcept;
+  bool fits(const GreyView& image, const EdgeMaps& out) const noexcept;
+  // Steps (3)-(6) on `roi`, the Canny thresholds from the magnitudes inside
+  // it (`from_roi`, process_scene) or from `noise_sigma`.
+  void edges_in(const GreyView& image, const PixelBox& roi, float noise_sigma, bool from_roi, EdgeMaps& out) noexcept;
 
   EdgeParams params_;
   int width_ = 0, height_ = 0;

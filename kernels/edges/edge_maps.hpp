@@ -23,7 +23,10 @@ struct EdgeMaps {
   std::vector<int16_t> gx, gy;       // Sobel gradient of `smooth` (3x3, unnormalised)
   std::vector<uint16_t> magnitude;   // |gx| + |gy| (L1 gradient magnitude, the Canny strength)
   std::vector<uint8_t> edge;         // 255 at edge pixels (Canny-style), else 0
-  std::vector<uint8_t> silhouette;   // 255 where the pixel differs from the background (clean background)
+  std::vector<uint8_t> silhouette;   // 255 where the pixel differs from the background (clean background),
+                                     // or where the hand colour is likelier than not (real scenes)
+  std::vector<uint8_t> hand_probability;  // P(hand) * 255 from the hand-colour model inside roi (real
+                                          // scenes, EdgeExtractor::process_scene), 0 elsewhere
   std::vector<float> distance;       // Euclidean distance to the nearest edge pixel, capped at max_distance
   std::vector<int32_t> nearest;      // index y*width+x of that edge pixel, -1 when none within the cap
   PixelBox distance_box;             // region where distance/nearest were computed this frame (inclusive;
@@ -36,6 +39,7 @@ struct EdgeMaps {
   float noise_sigma = 0.f;           // estimated sensor noise sigma (grey levels, robust, from the border)
   int silhouette_threshold = 0;      // |I - background| above this is foreground (before the 3x3 majority)
   int edge_low = 0, edge_high = 0;   // hysteresis thresholds on `magnitude` used this frame
+  bool scene = false;                // filled by process_scene (colour silhouette, roi from the keypoints)
   float max_distance = 32.f;
 
   // Without the distance transform `distance` and `nearest` stay empty
@@ -50,6 +54,7 @@ struct EdgeMaps {
     magnitude.assign(n, 0);
     edge.assign(n, 0);
     silhouette.assign(n, 0);
+    hand_probability.assign(n, 0);
     if (with_distance) {
       distance.assign(n, max_distance);
       nearest.assign(n, -1);

@@ -1,6 +1,9 @@
 // Edge stage (kernels/edges): the whole EdgeExtractor::process() and each of
 // its steps, SIMD (Highway, best target of this CPU) against the scalar
-// references, on a 640x480 synthetic frame with a hand of about 290x345 px.
+// references and against OpenCV's own GaussianBlur, Sobel, Canny and
+// distanceTransform on the same roi, on a 640x480 synthetic frame with a
+// hand of about 290x345 px; and the real-scene path (process_scene, the
+// hand-colour model) on a synthetic colour frame.
 //   build/<name>/tests/handcap_microbench --benchmark_filter=Edges
 #include <benchmark/benchmark.h>
 
@@ -9,6 +12,9 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "kernels/colour/hand_colour.hpp"
 
 #include "engine/synth/synth.hpp"
 #include "kernels/edges/edge_extractor.hpp"
@@ -179,5 +185,145 @@ void BM_EdgesDistance(benchmark::State& state) {
   state.SetLabel(std::string(simd ? "simd" : "scalar") + ", edges' box + cap " + std::to_string(state.range(1)));
 }
 BENCHMARK(BM_EdgesDistance)->ArgsProduct({{1, 0}, {32, 16}})->Unit(benchmark::kMicrosecond);
+
+cv::Rect roi_rect(const kernels::PixelBox& b) { return cv::Rect(b.x0, b.y0, b.x1 - b.x0 + 1, b.y1 - b.y0 + 1); }
+
+// OpenCV's 5x5 Gaussian (sigma 0: the binomial 1 4 6 4 1 / 16, as gaussian5).
+void BM_EdgesOpenCvGaussian(benchmark::State& state) {
+  Prepared& p = prepared();
+  const cv::Mat src = frame(false).image(roi_rect(p.maps.roi));
+  cv::Mat dst(src.size(), CV_8UC1);
+  for (auto _ : state) {
+    cv::GaussianBlur(src, dst, cv::Size(5, 5), 0, 0, cv::BORDER_REPLICATE);
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, p.maps);
+  state.SetLabel("cv::GaussianBlur 5x5, roi");
+}
+BENCHMARK(BM_EdgesOpenCvGaussian)->Unit(benchmark::kMicrosecond);
+
+// OpenCV's 3x3 Sobel in x and y (CV_16S) and |gx| + |gy|, as sobel3.
+void BM_EdgesOpenCvSobel(benchmark::State& state) {
+  Prepared& p = prepared();
+  const cv::Mat src(kH, kW, CV_8UC1, p.maps.smooth.data());
+  const cv::Mat roi = src(roi_rect(p.maps.roi));
+  cv::Mat gx(roi.size(), CV_16S), gy(roi.size(), CV_16S), mag(roi.size(), CV_16S);
+  for (auto _ : state) {
+    cv::Sobel(roi, gx, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
+    cv::Sobel(roi, gy, CV_16S, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
+    cv::add(cv::abs(gx), cv::abs(gy), mag);
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, p.maps);
+  state.SetLabel("cv::Sobel x2 + |gx|+|gy|, roi");
+}
+BENCHMARK(BM_EdgesOpenCvSobel)->Unit(benchmark::kMicrosecond);
+
+// OpenCV's Canny from the same gradients (L1 magnitude, the same thresholds).
+void BM_EdgesOpenCvCanny(benchmark::State& state) {
+  Prepared& p = prepared();
+  const cv::Rect r = roi_rect(p.maps.roi);
+  const cv::Mat gx = cv::Mat(kH, kW, CV_16S, p.maps.gx.data())(r).clone();
+  const cv::Mat gy = cv::Mat(kH, kW, CV_16S, p.maps.gy.data())(r).clone();
+  cv::Mat edges(r.size(), CV_8UC1);
+  for (auto _ : state) {
+    cv::Canny(gx, gy, edges, p.maps.edge_low, p.maps.edge_high, false);
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, p.maps);
+  state.SetLabel("cv::Canny(dx, dy), roi");
+}
+BENCHMARK(BM_EdgesOpenCvCanny)->Unit(benchmark::kMicrosecond);
+
+// OpenCV's distance transform on the same box: exact L2 (no nearest pixel;
+// OpenCV gives labels only with the 3x3 / 5x5 approximations), and the 5x5
+// approximation with the nearest pixel's label.
+void BM_EdgesOpenCvDistance(benchmark::State& state) {
+  Prepared& p = prepared();
+  const bool labels = state.range(0) != 0;
+  const cv::Rect r = roi_rect(p.maps.distance_box);
+  cv::Mat not_edge;
+  cv::bitwise_not(cv::Mat(kH, kW, CV_8UC1, p.maps.edge.data())(r), not_edge);
+  cv::Mat dist(r.size(), CV_32F), label(r.size(), CV_32S);
+  for (auto _ : state) {
+    if (labels)
+      cv::distanceTransform(not_edge, dist, label, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+    else
+      cv::distanceTransform(not_edge, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    benchmark::ClobberMemory();
+  }
+  state.counters["box_px"] = static_cast<double>(r.area());
+  state.SetLabel(labels ? "cv::distanceTransform L2 mask 5 + labels, box" : "cv::distanceTransform L2 precise, box");
+}
+BENCHMARK(BM_EdgesOpenCvDistance)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// The real-scene path: a colour frame (the synthetic hand in skin colour
+// over coloured stripes), the hand region of its projected keypoints.
+struct SceneFrame {
+  std::vector<uint8_t> rgb;
+  kernels::HandRegion region;
+  kernels::HandColourModel model;
+  kernels::RgbView view() const { return {rgb.data(), kW, kH, kW * 3}; }
+};
+
+const SceneFrame& scene_frame() {
+  static const SceneFrame f = [] {
+    SceneFrame s;
+    synth::MotionOptions mo;
+    mo.frames = 1;
+    mo.width = kW;
+    mo.height = kH;
+    PoseRecord truth = synth::make_motion(default_hand_model(), mo).front();
+    truth.pose.s *= 1.2;
+    const auto kp = project_keypoints(default_hand_model(), truth.pose, truth.joints);
+    std::array<float, 2 * kKeypoints> uv{};
+    for (int k = 0; k < kKeypoints; ++k) {
+      uv[static_cast<size_t>(2 * k)] = static_cast<float>(kp[static_cast<size_t>(k)].x());
+      uv[static_cast<size_t>(2 * k + 1)] = static_cast<float>(kp[static_cast<size_t>(k)].y());
+    }
+    s.region = kernels::make_hand_region(uv.data(), kW, kH);
+    const cv::Mat& grey = frame(false).image;
+    s.rgb.resize(static_cast<size_t>(kW) * kH * 3);
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        uint8_t* px = &s.rgb[3 * (static_cast<size_t>(y) * kW + x)];
+        if (grey.at<uint8_t>(y, x) > 120) {
+          px[0] = 205, px[1] = 150, px[2] = 120;
+        } else {
+          const int k = ((x + 2 * y) / 12) % 3;
+          px[0] = k == 0 ? 40 : 120, px[1] = k == 1 ? 150 : 60, px[2] = k == 2 ? 170 : 90;
+        }
+      }
+    s.model.learn(s.view(), s.region);
+    return s;
+  }();
+  return f;
+}
+
+void BM_SceneColourLearn(benchmark::State& state) {
+  const SceneFrame& s = scene_frame();
+  kernels::HandColourModel model = s.model;
+  for (auto _ : state) benchmark::DoNotOptimize(model.learn(s.view(), s.region));
+  state.SetLabel("HandColourModel::learn, every 4th pixel of the hand's box");
+}
+BENCHMARK(BM_SceneColourLearn)->Unit(benchmark::kMicrosecond);
+
+void BM_SceneProcess(benchmark::State& state) {
+  const SceneFrame& s = scene_frame();
+  kernels::EdgeExtractor ex;
+  kernels::EdgeParams params;
+  params.distance_transform = false;  // as the default tracker runs it
+  ex.configure(kW, kH, params);
+  EdgeMaps maps;
+  ex.prepare(maps);
+  const kernels::GreyView grey = frame(false).view();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(ex.process_scene(grey, s.view(), s.region, s.model, maps));
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, maps);
+  state.SetLabel("process_scene: P(hand), silhouette, edges in the hand's box");
+}
+BENCHMARK(BM_SceneProcess)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
