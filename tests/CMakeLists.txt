@@ -83,6 +83,12 @@ if(NOT HANDCAP_SANITIZE AND NOT (CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_E
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/alloc_count/check_alloc_growth.sh
             $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_alloc_count> 300 900 20 --pin on)
   set_tests_properties(AllocCount.PinnedBenchAllocationsDoNotGrowWithTheFrameCount PROPERTIES TIMEOUT 900)
+  # The colour path (bench --source: RGB frames in memory, the hand networks'
+  # crop and letterbox, the real-scene edge stage), on frames handcap synth writes.
+  add_test(NAME AllocCount.ColourPathAllocationsDoNotGrowWithTheFrameCount
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/alloc_count/check_alloc_colour_path.sh
+            $<TARGET_FILE:handcap> $<TARGET_FILE:handcap_alloc_count>)
+  set_tests_properties(AllocCount.ColourPathAllocationsDoNotGrowWithTheFrameCount PROPERTIES TIMEOUT 900)
   add_dependencies(handcap_tests handcap_alloc_count)
 
   # A GStreamer plug-in scanner that dies while handcap writes to it (CI's

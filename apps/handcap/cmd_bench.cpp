@@ -1,6 +1,8 @@
 // handcap bench: end-to-end latency of the streaming pipeline on a synthetic
-// 640x480 sequence pre-rendered into memory (no file decoding in the timed
-// part), replayed at a camera's rate through every stage.
+// 640x480 sequence pre-rendered into memory, or on real frames decoded into
+// memory first (--source: a video or image folder, the learned keypoints in
+// the pipeline), replayed at a camera's rate through every stage (no file
+// decoding in the timed part).
 #include <cstdio>
 
 #include <fmt/format.h>
@@ -32,39 +34,63 @@ struct BenchArgs {
   uint64_t synth_seed = 1;
   int spin_us = PipelineRunOptions::kAutoSpin;
   PinThreads pin = PinThreads::kAuto;
+  std::string source;  // real frames instead of the synthetic render
   TrackerCliOptions tracker;
 };
+
+// --source: up to `rendered` frames of SPEC decoded into memory in colour;
+// the pipeline then runs the learned keypoints from an automatic start.
+std::unique_ptr<platform::MemorySource> preload_real(const BenchArgs& a, int rendered) {
+  platform::SourceOptions so;
+  so.layout = platform::FrameLayout::kRgb8;
+  std::unique_ptr<platform::FrameSource> src = platform::open_source(a.source, so);
+  spdlog::info("decoding up to {} frames of {} into memory", rendered, a.source);
+  auto mem = platform::MemorySource::preload(*src, rendered);
+  if (mem->size() < 2) throw InputError(a.source + ": bench needs at least 2 frames");
+  return mem;
+}
 
 double ms(int64_t ns) { return static_cast<double>(ns) * 1e-6; }
 
 int run_bench(BenchArgs& a) {
-  const int width = 640, height = 480;
-  const int rendered = static_cast<int>(std::min<long long>(a.frames, std::max(2, a.rendered)));
-  synth::MotionOptions mo;
-  mo.frames = rendered;
-  mo.seed = a.synth_seed;
+  int width = 640, height = 480;
+  int rendered = static_cast<int>(std::min<long long>(a.frames, std::max(2, a.rendered)));
   const HandModel& model = default_hand_model();
-  const auto truth = synth::make_motion(model, mo);
-  platform::MemorySource source(width, height, a.fps > 0 ? a.fps : 30.0);
+  std::vector<PoseRecord> truth;
+  std::unique_ptr<platform::MemorySource> source;
   // From here on SIGINT/SIGTERM stop the run (also during the pre-render).
   platform::install_stop_signals();
-  {
+  if (!a.source.empty()) {
+    source = preload_real(a, rendered);
+    rendered = static_cast<int>(source->size());
+    width = source->width();
+    height = source->height();
+  } else {
+    synth::MotionOptions mo;
+    mo.frames = rendered;
+    mo.seed = a.synth_seed;
+    truth = synth::make_motion(model, mo);
+    source = std::make_unique<platform::MemorySource>(width, height, a.fps > 0 ? a.fps : 30.0);
     platform::Progress progress("rendering", rendered);
     synth::FrameRenderer renderer(model, width, height, synth::RenderOptions{});
     for (int f = 0; f < rendered; ++f) {
       if (platform::stop_signalled()) return exit_code::kInterrupted;
       const cv::Mat img = renderer.render(truth[static_cast<size_t>(f)], kernels::stream_key(mo.seed, f, 0x6e6f697365ull));
-      source.add_frame(img.data);
+      source->add_frame(img.data);
       progress.update(f + 1);
     }
   }
-  source.set_paced(a.fps > 0);
-  source.set_ping_pong(true);
-  source.set_repeat((a.frames + rendered - 1) / rendered);
-  const platform::SourceInfo info = source.configure();
+  source->set_fps(a.fps);
+  source->set_paced(a.fps > 0);
+  source->set_ping_pong(true);
+  source->set_repeat((a.frames + rendered - 1) / rendered);
+  const platform::SourceInfo info = source->configure();
 
   TrackOptions opts;
   a.tracker.apply(opts);
+  // Real frames: the learned keypoints start and guide the tracker, as
+  // `handcap track` runs a video (--keypoints auto without an initial state).
+  if (!a.source.empty()) opts.keypoints = KeypointUse::kFull;
   opts.stop_requested = [] { return platform::stop_signalled(); };
   // Stop after exactly a.frames frames: the source plays whole repeats.
   std::atomic<long long> done{0};
@@ -78,12 +104,13 @@ int run_bench(BenchArgs& a) {
   run.policy = a.policy == "live" ? pipeline::OverloadPolicy::kLive : pipeline::OverloadPolicy::kReplay;
   run.idle_spin_us = a.spin_us;
   run.pin = a.pin;
-  std::optional<PoseRecord> init = truth.front();
+  std::optional<PoseRecord> init;
+  if (!truth.empty()) init = truth.front();
   const double rss_start = platform::resident_mib();
   const double cpu_start = platform::process_cpu_seconds();
-  spdlog::info("replaying {} frames ({} rendered, {}) at {} through the pipeline", a.frames, rendered,
+  spdlog::info("replaying {} frames ({} distinct) at {} through the pipeline, {} particles", a.frames, rendered,
                a.fps > 0 ? fmt::format("{} fps", a.fps) : "full speed", opts.params.filter.particles);
-  const PipelineRunResult r = track_pipelined(source, info, model, init, a.tracker.space(), opts, run);
+  const PipelineRunResult r = track_pipelined(*source, info, model, init, a.tracker.space(), opts, run);
   const double rss_end = platform::resident_mib();
   // CPU of every thread from the tracker's configuration to the end of the
   // replay, per second of the replay's wall time: 2.0 = both cores busy.
@@ -99,6 +126,7 @@ int run_bench(BenchArgs& a) {
     j["max_ms"] = ms(rep.end_to_end.max_ns);
     j["mean_ms"] = rep.end_to_end.mean_ns * 1e-6;
     j["dropped"] = rep.frames_dropped;
+    j["source"] = a.source.empty() ? std::string("synthetic") : a.source;
     j["policy"] = a.policy;
     j["paced_fps"] = a.fps;
     j["method"] = a.tracker.method;
@@ -147,7 +175,7 @@ int run_bench(BenchArgs& a) {
 }
 
 const RegisterCommand reg(
-    "bench", "Latency of the whole pipeline on a pre-rendered synthetic sequence (p50/p99/max, fps, drops)",
+    "bench", "Latency of the whole pipeline on a pre-rendered synthetic sequence or real frames (p50/p99/max, fps, drops)",
     [](CLI::App& sub) -> RunFn {
       auto a = std::make_shared<BenchArgs>();
       sub.add_option("--frames", a->frames, "Frames to replay")->capture_default_str()->check(CLI::Range(2LL, 100000000LL));
@@ -162,6 +190,9 @@ const RegisterCommand reg(
           ->check(CLI::IsMember({"replay", "live"}));
       sub.add_flag("--json", a->json, "One JSON object on stdout");
       sub.add_option("--synth-seed", a->synth_seed, "Seed of the synthetic motion")->capture_default_str();
+      sub.add_option("--source", a->source,
+                     "Real frames instead (file:VIDEO or dir:PATTERN): up to --rendered of them decoded into memory "
+                     "first, tracked with the learned keypoints from an automatic start");
       add_spin_option(sub, a->spin_us);
       add_pin_option(sub, a->pin);
       a->tracker.add_to(sub);

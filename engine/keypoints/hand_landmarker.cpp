@@ -6,6 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "kernels/image/affine_warp.hpp"
 #include "platform/errors.hpp"
 
 namespace handcap {
@@ -46,10 +47,6 @@ bool finite(const Eigen::Vector2d& v) noexcept { return std::isfinite(v.x()) && 
 // with the origin at the image's corner, in which MediaPipe's normalised
 // coordinates live.
 constexpr double kHalf = 0.5;
-
-cv::Mat wrap(const kernels::RgbView& v) {
-  return cv::Mat(v.height, v.width, CV_8UC3, const_cast<uint8_t*>(v.data), static_cast<size_t>(v.stride));
-}
 
 // Copies an 8-bit RGB tensor image into the network's input scaled to [0, 1].
 void to_unit_floats(const cv::Mat& rgb, float* dst) noexcept {
@@ -124,9 +121,11 @@ int PalmDetector::detect(const kernels::RgbView& image, std::span<PalmDetection>
   // coordinates dst = scale * src + pad; in pixel-centre ones (OpenCV's)
   // dst = scale * src + pad + (scale - 1) / 2.
   const double off = (scale_ - 1) * kHalf;
-  const cv::Matx23d m(scale_, 0, pad_x_ + off, 0, scale_, pad_y_ + off);
-  cv::warpAffine(wrap(image), letterbox_, m, letterbox_.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                 cv::Scalar::all(0));
+  const double forward[6] = {scale_, 0, pad_x_ + off, 0, scale_, pad_y_ + off};
+  double inverse[6];
+  if (!kernels::invert_affine(forward, inverse)) return 0;
+  kernels::warp_affine_rgb(image, inverse, letterbox_.data, letterbox_.cols, letterbox_.rows,
+                           static_cast<std::ptrdiff_t>(letterbox_.step[0]), kernels::WarpBorder::kZero);
   to_unit_floats(letterbox_, graph_.input(0));
   if (!graph_.run()) return 0;
   const float* boxes = graph_.output(box_output_);
@@ -214,14 +213,15 @@ bool LandmarkModel::run(const kernels::RgbView& image, const HandRect& rect, Han
   if (!rect.valid() || !finite(rect.center) || !std::isfinite(rect.rotation)) return false;
   // Crop pixel centre (i, j) <- image point  c + R (w (i + .5) / n - w / 2, h (j + .5) / n - h / 2)
   // in corner coordinates (MediaPipe's rotated sub-rectangle), i.e. an
-  // inverse affine map for warpAffine in pixel-centre coordinates.
+  // inverse affine map in pixel-centre coordinates (kernels/image/affine_warp.hpp).
   const Eigen::Matrix2d r = rotation(rect.rotation);
   Eigen::Matrix2d a = r * Eigen::Vector2d(rect.width / size_, rect.height / size_).asDiagonal();
   const Eigen::Vector2d c_edge = rect.center + Eigen::Vector2d::Constant(kHalf);
   const Eigen::Vector2d b = c_edge - Eigen::Vector2d::Constant(kHalf) + a * Eigen::Vector2d::Constant(kHalf) -
                             r * Eigen::Vector2d(rect.width / 2, rect.height / 2);
-  const cv::Matx23d m(a(0, 0), a(0, 1), b.x(), a(1, 0), a(1, 1), b.y());
-  cv::warpAffine(wrap(image), crop_, m, crop_.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+  const double m[6] = {a(0, 0), a(0, 1), b.x(), a(1, 0), a(1, 1), b.y()};
+  kernels::warp_affine_rgb(image, m, crop_.data, crop_.cols, crop_.rows, static_cast<std::ptrdiff_t>(crop_.step[0]),
+                           kernels::WarpBorder::kReplicate);
   to_unit_floats(crop_, graph_.input(0));
   if (!graph_.run()) return false;
   const float* lm = graph_.output(landmarks_output_);

@@ -26,6 +26,10 @@ class MemorySource final : public FrameSource {
   void add_bad_frame(const char* why);
   // Deliver frames at fps (frame i due at start + i/fps) instead of at once.
   void set_paced(bool paced) noexcept { paced_ = paced; }
+  // The rate reported and paced at (> 0; else unchanged).
+  void set_fps(double fps) noexcept {
+    if (fps > 0) fps_ = fps;
+  }
   // Play the frames this many times (>= 1); indices keep counting.
   void set_repeat(long long times) noexcept { repeat_ = times < 1 ? 1 : times; }
   // Repeats play back and forth (0..n-1, n-2..1, 0..) instead of restarting,
