@@ -15,33 +15,63 @@ void warp_affine_rgb(const RgbView& src, const double m[6], uint8_t* dst, int w,
     return;
   }
   const int sw = src.width, sh = src.height;
-  // Far outside the image every tap is the border: bound the coordinates
-  // before the float-to-int casts (the image is at most 8192 px a side).
+  // Positions in 1/1024 px, weights in 1/1024: products fit 32 bits
+  // (255 * 2^20). Far outside the image every tap is the border: the
+  // coordinates are bounded before the float-to-int casts (the image is at
+  // most 8192 px a side).
   constexpr double kFar = 1e5;
+  constexpr int kBits = 10, kOne = 1 << kBits, kMask = kOne - 1;
+  // Bilinear sample at (xq, yq) in 1/1024 px.
+  auto sample = [&](int xq, int yq, uint8_t* out) {
+    const int x0 = xq >> kBits, y0 = yq >> kBits;  // floor (arithmetic shift)
+    const int ax = xq & kMask, ay = yq & kMask;
+    if (x0 >= 0 && y0 >= 0 && x0 < sw - 1 && y0 < sh - 1) {
+      // All four taps inside: the common case.
+      const uint8_t* p = src.row(y0) + 3 * static_cast<std::ptrdiff_t>(x0);
+      const uint8_t* q = p + src.stride;
+      for (int c = 0; c < 3; ++c) {
+        const int top = p[c] * (kOne - ax) + p[c + 3] * ax;
+        const int bottom = q[c] * (kOne - ax) + q[c + 3] * ax;
+        out[c] = static_cast<uint8_t>((top * (kOne - ay) + bottom * ay + (1 << (2 * kBits - 1))) >> (2 * kBits));
+      }
+      return;
+    }
+    const int wt[4] = {(kOne - ax) * (kOne - ay), ax * (kOne - ay), (kOne - ax) * ay, ax * ay};
+    const int xs[4] = {x0, x0 + 1, x0, x0 + 1}, ys[4] = {y0, y0, y0 + 1, y0 + 1};
+    int acc[3] = {0, 0, 0};
+    for (int t = 0; t < 4; ++t) {
+      int xt = xs[t], yt = ys[t];
+      if (xt < 0 || xt >= sw || yt < 0 || yt >= sh) {
+        if (border == WarpBorder::kZero) continue;
+        xt = std::clamp(xt, 0, sw - 1);
+        yt = std::clamp(yt, 0, sh - 1);
+      }
+      const uint8_t* p = src.row(yt) + 3 * static_cast<std::ptrdiff_t>(xt);
+      for (int c = 0; c < 3; ++c) acc[c] += wt[t] * p[c];
+    }
+    for (int c = 0; c < 3; ++c) out[c] = static_cast<uint8_t>((acc[c] + (1 << (2 * kBits - 1))) >> (2 * kBits));
+  };
+  // When the whole destination maps within kFar of the image (any sensible
+  // crop), positions step along a row in 1/65536 px (drift under 0.01 px over
+  // 1000 px); else each is computed and bounded on its own.
+  bool near = true;
+  for (const double ci : {0.0, static_cast<double>(w)})
+    for (const double cj : {0.0, static_cast<double>(h)})
+      near = near && std::abs(m[0] * ci + m[1] * cj + m[2]) < kFar && std::abs(m[3] * ci + m[4] * cj + m[5]) < kFar;
+  constexpr double k16 = 65536.0;
   for (int j = 0; j < h; ++j) {
     uint8_t* out = dst + j * dst_stride;
+    if (near) {
+      int64_t xq = std::llround((m[1] * j + m[2]) * k16), yq = std::llround((m[4] * j + m[5]) * k16);
+      const int64_t dx = std::llround(m[0] * k16), dy = std::llround(m[3] * k16);
+      for (int i = 0; i < w; ++i, out += 3, xq += dx, yq += dy)
+        sample(static_cast<int>((xq + 32) >> 6), static_cast<int>((yq + 32) >> 6), out);
+      continue;
+    }
     for (int i = 0; i < w; ++i, out += 3) {
       const double x = std::clamp(m[0] * i + m[1] * j + m[2], -kFar, kFar);
       const double y = std::clamp(m[3] * i + m[4] * j + m[5], -kFar, kFar);
-      const double fx = std::floor(x), fy = std::floor(y);
-      const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-      const double ax = x - fx, ay = y - fy;
-      const double wt[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
-      const int xs[4] = {x0, x0 + 1, x0, x0 + 1}, ys[4] = {y0, y0, y0 + 1, y0 + 1};
-      double acc[3] = {0, 0, 0};
-      for (int t = 0; t < 4; ++t) {
-        int xt = xs[t], yt = ys[t];
-        if (xt < 0 || xt >= sw || yt < 0 || yt >= sh) {
-          if (border == WarpBorder::kZero) continue;
-          xt = std::clamp(xt, 0, sw - 1);
-          yt = std::clamp(yt, 0, sh - 1);
-        }
-        const uint8_t* p = src.row(yt) + 3 * static_cast<std::ptrdiff_t>(xt);
-        acc[0] += wt[t] * p[0];
-        acc[1] += wt[t] * p[1];
-        acc[2] += wt[t] * p[2];
-      }
-      for (int c = 0; c < 3; ++c) out[c] = static_cast<uint8_t>(std::min(255.0, std::floor(acc[c] + 0.5)));
+      sample(static_cast<int>(std::floor(x * kOne + 0.5)), static_cast<int>(std::floor(y * kOne + 0.5)), out);
     }
   }
 }

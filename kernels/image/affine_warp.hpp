@@ -6,9 +6,10 @@
 //   dst(i, j) = sum over the 4 neighbours of src(x, y) of their bilinear
 //   weights times the pixel, rounded half up, where (x, y) = M (i, j, 1)^T
 //   in pixel-centre coordinates (OpenCV's WARP_INVERSE_MAP convention),
+//   rounded to 1/1024 px, the weights in 1/1024 (integer arithmetic);
 //   taps outside the image: the nearest edge pixel (kReplicate) or 0 (kZero).
-// Matches cv::warpAffine(INTER_LINEAR) to one grey level (OpenCV quantises
-// the sub-pixel position to 1/32 px; this does not).
+// Matches cv::warpAffine(INTER_LINEAR) to two grey levels (OpenCV rounds the
+// position to 1/32 px); its cost beside OpenCV's: docs/keypoints.md, "Speed".
 #pragma once
 
 #include <cstdint>

@@ -11,6 +11,12 @@
 #include "engine/data/embedded.hpp"
 #include "engine/keypoints/hand_landmarker.hpp"
 #include "engine/nn/tflite_graph.hpp"
+#include "kernels/image/affine_warp.hpp"
+
+#include <cmath>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 using namespace handcap;
 
@@ -59,5 +65,29 @@ void BM_NetworkLandmarkCrop(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_NetworkLandmarkCrop)->Arg(0)->Arg(1)->ArgName("lite")->Unit(benchmark::kMillisecond);
+
+// The landmark crop alone: a 224x224 rotated crop of a 640x480 frame by
+// kernels::warp_affine_rgb (no allocation) against cv::warpAffine (which
+// allocates its coordinate maps on every call).
+void BM_NetworkCropWarp(benchmark::State& state) {
+  const bool opencv = state.range(0) != 0;
+  cv::Mat frame(480, 640, CV_8UC3);
+  cv::RNG(5).fill(frame, cv::RNG::UNIFORM, 0, 256);
+  cv::Mat crop(224, 224, CV_8UC3);
+  const double a = 0.6, s = 1.3;
+  const double m[6] = {s * std::cos(a), -s * std::sin(a), 250, s * std::sin(a), s * std::cos(a), 90};
+  const handcap::kernels::RgbView view{frame.data, 640, 480, static_cast<std::ptrdiff_t>(frame.step[0])};
+  for (auto _ : state) {
+    if (opencv)
+      cv::warpAffine(frame, crop, cv::Matx23d(m[0], m[1], m[2], m[3], m[4], m[5]), crop.size(),
+                     cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+    else
+      handcap::kernels::warp_affine_rgb(view, m, crop.data, 224, 224, static_cast<std::ptrdiff_t>(crop.step[0]),
+                                        handcap::kernels::WarpBorder::kReplicate);
+    benchmark::ClobberMemory();
+  }
+  state.SetLabel(opencv ? "cv::warpAffine" : "kernels::warp_affine_rgb");
+}
+BENCHMARK(BM_NetworkCropWarp)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -30,7 +30,7 @@ RgbView view_of(const cv::Mat& m) { return {m.data, m.cols, m.rows, static_cast<
 
 }  // namespace
 
-TEST(KernelsAffineWarp, MatchesOpenCvWithinOneLevelForRotatedCropsAndBothBorders) {
+TEST(KernelsAffineWarp, MatchesOpenCvWithinTwoLevelsForRotatedCropsAndBothBorders) {
   const cv::Mat src = smooth_image(160, 120, 3);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> angle(-3.2, 3.2), scale(0.3, 2.5), shift(-60, 200);
