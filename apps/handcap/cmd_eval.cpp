@@ -1,7 +1,8 @@
 // handcap eval: accuracy of a tracked sequence against ground truth
 // (formats.md section 5; the paper's six figures first), with Figure 4 style
 // plots and Figure 3 style overlays; or, with --labels, of 2-D keypoints
-// against human labels (formats.md section 6).
+// against human labels (formats.md section 6); or, with --steadiness, how
+// steady one estimate's joint angles are (engine/eval/steadiness.hpp).
 #include <cstdio>
 #include <filesystem>
 
@@ -11,6 +12,7 @@
 #include "engine/eval/accuracy.hpp"
 #include "engine/eval/keypoint_accuracy.hpp"
 #include "engine/eval/plots.hpp"
+#include "engine/eval/steadiness.hpp"
 #include "engine/io/hand_json.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
@@ -22,6 +24,7 @@ struct EvalArgs {
   std::vector<std::string> files;  // TRUTH EST, or EST alone with --labels
   std::string labels, hand, plots, sequence;
   bool json = false;
+  bool steadiness = false;
   int overlays = 4;
 };
 
@@ -35,6 +38,12 @@ int run_label_eval(const EvalArgs& a) {
 }
 
 int run_eval(const EvalArgs& a) {
+  if (a.steadiness) {
+    if (a.files.size() != 1) throw CLI::ValidationError("EST", "with --steadiness give one pose CSV");
+    const JointSteadiness s = joint_steadiness(read_pose_csv(a.files[0]));
+    std::fputs(a.json ? joint_steadiness_json(s).c_str() : joint_steadiness_table(s).c_str(), stdout);
+    return 0;
+  }
   if (!a.labels.empty()) return run_label_eval(a);
   if (a.files.size() != 2) throw CLI::ValidationError("TRUTH EST", "give the ground truth and the estimate");
   const auto truth = read_pose_csv(a.files[0]);
@@ -77,10 +86,14 @@ const RegisterCommand reg(
                                     "error, PCK@10 and @20 px, points and frames not predicted");
       auto* hand = sub.add_option("--hand", a->hand, "hand.json for the keypoints (default: built-in model)");
       sub.add_flag("--json", a->json, "Print one JSON object instead of the table");
+      auto* steady = sub.add_flag("--steadiness", a->steadiness,
+                                  "EST alone: how steady its joint angles are frame to frame (mean step and "
+                                  "second difference over consecutive tracked rows)");
       auto* plots = sub.add_option("--plots", a->plots, "Folder for Figure 4 plots and Figure 3 overlays (PNG)");
       auto* seq = sub.add_option("--sequence", a->sequence, "Sequence folder for the overlays (default: TRUTH's folder)");
       auto* overlays = sub.add_option("--overlays", a->overlays, "Number of overlay frames")->capture_default_str()->check(CLI::Range(1, 100));
       for (auto* o : {hand, plots, seq, overlays}) labels->excludes(o);
+      for (auto* o : {hand, plots, seq, overlays, labels}) steady->excludes(o);
       return [a] { return run_eval(*a); };
     },
     40);

@@ -4,9 +4,10 @@
 #   tests/real/eval_dev.sh [HANDCAP] [OUT_DIR] [-- extra track arguments]
 # HANDCAP defaults to build/release/handcap, OUT_DIR to /tmp/handcap-real.
 # Per item OUT_DIR/ITEM/ holds est.csv (handcap track), raw.csv (handcap
-# landmarks: the networks alone), their scores (*.json) and time.txt (the
-# whole process's wall time of `track`). Prints one line per item and
-# writes OUT_DIR/summary.tsv. Needs ../shared/data/real beside the repository.
+# landmarks: the networks alone; rawj.csv: the built-in hand fitted to them
+# frame by frame, clips only), their scores (*.json, steady*.json: the joint
+# angles' jitter) and time.txt (the whole process's wall time of `track`).
+# Prints one line per item and writes OUT_DIR/summary.tsv. Needs ../shared/data/real beside the repository.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 H=${1:-build/release/handcap}
@@ -17,7 +18,7 @@ EXTRA=("$@")
 DATA=../shared/data/real
 [[ -d $DATA ]] || { echo "eval_dev.sh: no development set at $DATA" >&2; exit 3; }
 mkdir -p "$OUT"
-printf 'item\tframes\tlabelled_frames\tmissing_frames\tmean_px\tpck10\tpck20\traw_mean_px\traw_pck20\tms_per_frame\n' >"$OUT/summary.tsv"
+printf 'item\tframes\tlabelled_frames\tmissing_frames\tmean_px\tpck10\tpck20\traw_mean_px\traw_pck20\tms_per_frame\tjitter_deg\traw_jitter_deg\n' >"$OUT/summary.tsv"
 
 field() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))$2)" "$1"; }
 
@@ -25,12 +26,21 @@ score() { # score ITEM LABELS FRAMES
   local item=$1 labels=$2 frames=$3 d=$OUT/$1
   "$H" eval --labels "$labels" "$d/est.csv" --json >"$d/est.json"
   "$H" eval --labels "$labels" "$d/raw.csv" --json >"$d/raw.json"
+  # Joint-angle steadiness (clips only): handcap's angles against the
+  # built-in hand fitted to the raw keypoints frame by frame.
+  local jit=None rawjit=None
+  if [[ -f $d/rawj.csv ]]; then
+    "$H" eval --steadiness "$d/est.csv" --json >"$d/steady.json"
+    "$H" eval --steadiness "$d/rawj.csv" --json >"$d/raw_steady.json"
+    jit=$(field "$d/steady.json" "['jitter_deg']")
+    rawjit=$(field "$d/raw_steady.json" "['jitter_deg']")
+  fi
   local ms
   ms=$(python3 -c "import sys; print('%.2f' % (1000 * float(open(sys.argv[1]).read()) / int(sys.argv[2])))" "$d/time.txt" "$frames")
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$item" "$frames" \
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$item" "$frames" \
     "$(field "$d/est.json" "['n_frames_labelled']")" "$(field "$d/est.json" "['n_frames_missing']")" \
     "$(field "$d/est.json" "['overall_mean_px']")" "$(field "$d/est.json" "['pck10']")" "$(field "$d/est.json" "['pck20']")" \
-    "$(field "$d/raw.json" "['overall_mean_px']")" "$(field "$d/raw.json" "['pck20']")" "$ms" | tee -a "$OUT/summary.tsv"
+    "$(field "$d/raw.json" "['overall_mean_px']")" "$(field "$d/raw.json" "['pck20']")" "$ms" "$jit" "$rawjit" | tee -a "$OUT/summary.tsv"
 }
 
 timed() { # timed FILE CMD...: runs CMD, writes its wall seconds to FILE
@@ -47,7 +57,7 @@ for clip in "$DATA"/ti1k/*/; do
   d=$OUT/$item
   mkdir -p "$d"
   timed "$d/time.txt" "$H" -q track --source "file:$clip/clip.mp4" --out "$d/est.csv" "${EXTRA[@]}"
-  "$H" -q landmarks "file:$clip/clip.mp4" --out "$d/raw.csv"
+  "$H" -q landmarks "file:$clip/clip.mp4" --out "$d/raw.csv" --joints "$d/rawj.csv"
   score "$item" "$clip/labels.csv" "$(($(wc -l <"$d/est.csv") - 1))"
 done
 for still in "$DATA"/stills/*/; do
