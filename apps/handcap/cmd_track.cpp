@@ -82,6 +82,7 @@ int run_stills(TrackArgs& a, const std::string& input) {
   inputs.reserve(files.size());
   for (const std::string& f : files) {
     inputs.push_back(open_track_input("dir:" + f, a.hand, "auto", colour));
+    check_edge_params(opts, inputs.back().info.width, inputs.back().info.height);
     check_outputs({{"--out", a.out}}, {{"hand model", inputs.back().hand_path}}, inputs.back().source.get());
   }
   if (!a.debug_maps.empty()) opts.inspect_maps = debug_maps_writer(a.debug_maps, 1);  // every still
@@ -139,6 +140,7 @@ int run_track(TrackArgs& a) {
   opts.landmarker.lite = a.landmark_model == "lite";
   spdlog::debug("keypoints: {}", to_string(opts.keypoints));
   opts.stall_timeout_ms = static_cast<int>(a.stall_timeout_s * 1000.0 + 0.5);
+  check_edge_params(opts, in.info.width, in.info.height);
   std::vector<PoseRecord> given;
   if (!a.pose_from.empty()) {
     given = read_pose_csv(a.pose_from);

@@ -6,6 +6,7 @@
 #include <string>
 
 #include <CLI/CLI.hpp>
+#include <fmt/format.h>
 
 #include "engine/tracker/track_loop.hpp"
 #include "engine/tracker/tracking_pipeline.hpp"
@@ -89,6 +90,17 @@ inline CLI::Validator udp_target_validator() {
         }
       },
       "HOST:PORT");
+}
+
+// The edge stage's --param values checked against the frame size before
+// anything runs (a usage error, exit 2, not the stage's std::invalid_argument).
+inline void check_edge_params(const TrackOptions& options, int width, int height) {
+  try {
+    kernels::EdgeExtractor probe;
+    probe.configure(width, height, edge_params_for(options));
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--param", fmt::format("{} for {}x{} frames", e.what(), width, height));
+  }
 }
 
 // --mqtt's HOST[:PORT]/TOPIC checked while the command line is parsed (exit 2).

@@ -64,6 +64,9 @@ struct TrackerParams {
   double lost_iou = 0.45;         // silhouette IoU below this: the frame is marked lost
   AutoInitParams auto_init;
   SceneParams scene;  // the edge stage in real scenes (image_observer.hpp)
+  // The edge stage on a clean background (kernels/edges/edge_extractor.hpp,
+  // docs/edges.md); read by the edge stage, not by the tracker itself.
+  kernels::EdgeParams edges;
   // Loss handling (beyond the paper): after this many lost / hand-less frames
   // in a row the tracker searches again, first from the last good state
   // re-placed on the silhouette, then for an open hand (0: never).

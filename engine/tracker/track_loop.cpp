@@ -10,7 +10,10 @@
 namespace handcap {
 
 kernels::EdgeParams edge_params_for(const TrackOptions& options) {
-  kernels::EdgeParams p = options.edges;
+  kernels::EdgeParams p = options.params.edges;
+  // --param sets each threshold on its own: the pairs stay ordered.
+  p.edge_high_sigmas = std::max(p.edge_high_sigmas, p.edge_low_sigmas);
+  p.edge_high_min = std::max(p.edge_high_min, p.edge_low_min);
   // Only the nearest-edge ICP reads the distance transform.
   p.distance_transform = options.params.pose.icp.matching == EdgeMatching::kNearestEdge;
   p.scene_edge_quantile = options.params.scene.edge_quantile;

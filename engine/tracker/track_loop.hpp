@@ -35,8 +35,7 @@ struct TrackSummary {
 };
 
 struct TrackOptions {
-  TrackerParams params;
-  kernels::EdgeParams edges;
+  TrackerParams params;  // the edge stage's too (params.edges, params.scene)
   int threads = 2;
   const std::vector<PoseRecord>* given_poses = nullptr;  // borrowed; see HandTracker::set_given_poses
   // Polled between frames; true stops the run (SIGINT / SIGTERM).

@@ -58,7 +58,6 @@ TEST(TrackingPipeline, IdenticalToTheSequentialStagesForAnyThreadCount) {
       TrackInput in = open_track_input(dir.file("seq"), "", "");
       TrackOptions opt;
       opt.threads = threads;
-      opt.edges = edge_params_for(opt);
       const std::string out = dir.file("est_" + std::to_string(threads) + "_" + std::to_string(mode) + ".csv");
       ResultWriter writer;
       writer.open(out, "", in.model, in.info.width, in.info.height, 30.0);
