@@ -1,16 +1,16 @@
 // handcap compare: the three articulation samplers of the paper's section 6.2
 // (random search 5000, CONDENSATION 3000, the manifold method) on one
-// sequence, side by side: accuracy figures and milliseconds per frame.
+// sequence, each both without and with the joint-space refinement (beyond
+// the paper), side by side: accuracy figures and milliseconds per frame, so
+// the table says what the sampler and what the refinement contributes.
 //
 // The baselines are the paper's schemes for the local motion: random search
 // and CONDENSATION in the configuration space, their estimate taken as the
-// finger articulation. "Since it makes use of no constraints" (section 6.2):
-// they do not get the joint-space refinement, whose priors (DIP-PIP
-// coupling, MCP hyperextension, abduction of a curled finger) are
-// anatomical constraints of this tracker's own local estimator. The
-// manifold method is the tracker as it runs by default. --refine-baselines
-// gives the baselines the same refinement (an ablation: docs/tuning.md,
-// "handcap compare").
+// finger articulation ("since it makes use of no constraints", section 6.2:
+// without the refinement they are the paper's baselines as described). The
+// manifold method runs as the tracker is configured (FilterParams: factorised
+// by default). --no-refine runs the three without the refinement only.
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -61,12 +61,13 @@ struct CompareArgs {
   std::string sequence, out_dir;
   TrackerCliOptions tracker;
   bool json = false;
-  bool refine_baselines = false;
+  bool no_refine = false;
 };
 
 struct MethodRun {
   std::string name;
   int particles = 0;
+  int samples = 0;  // likelihood evaluations per frame and pass (ArticulationFilter::samples_per_step)
   bool refined = false;
   AccuracyReport accuracy;
   TrackSummary summary;
@@ -80,47 +81,59 @@ int run_compare(CompareArgs& a) {
   std::optional<ScratchDir> scratch;
   if (dir.empty()) dir = scratch.emplace().path();
   std::filesystem::create_directories(dir);
-  for (const char* method : {"random", "condensation", "manifold"}) {
-    TrackerCliOptions cli = a.tracker;
-    cli.method = method;
-    // The baselines at the paper's sample counts, the manifold method at
-    // --particles (or its default).
-    const bool baseline = std::string_view(method) != "manifold";
-    if (baseline) cli.particles = 0;
-    TrackOptions opts;
-    cli.apply(opts);
-    if (baseline && !a.refine_baselines) opts.params.refine.enabled = false;
-    TrackInput in = open_track_input(a.sequence, "", "");
-    if (in.truth_path.empty()) throw InputError(a.sequence + ": the sequence has no ground truth to compare against");
-    const std::string out = (std::filesystem::path(dir) / (std::string(method) + ".csv")).string();
-    ResultWriter writer;
-    writer.open(out, "", in.model, in.info.width, in.info.height, in.info.fps);
-    platform::Progress progress(fmt::format("compare {} ({} samples)", method, opts.params.filter.particles),
-                                in.info.frame_count > 0 ? in.info.frame_count : 0);
-    opts.progress = [&](long long done, long long) { progress.update(done); };
-    MethodRun run;
-    run.name = method;
-    run.particles = opts.params.filter.particles;
-    run.refined = opts.params.refine.enabled;
-    run.summary = track_sequential(in, a.tracker.space(), opts, writer);
-    progress.finish();
-    if (!writer.close()) throw OutputError(out + ": write failed");
-    run.accuracy = evaluate_accuracy(in.model, read_pose_csv(in.truth_path), read_pose_csv(out));
-    runs.push_back(run);
+  for (const bool refine : {false, true}) {
+    if (refine && a.no_refine) break;
+    for (const char* method : {"random", "condensation", "manifold"}) {
+      TrackerCliOptions cli = a.tracker;
+      cli.method = method;
+      cli.no_refine = !refine;
+      // The baselines at the paper's sample counts, the manifold method at
+      // --particles (or its default).
+      const bool baseline = std::string_view(method) != "manifold";
+      if (baseline) cli.particles = 0;
+      TrackOptions opts;
+      cli.apply(opts);
+      TrackInput in = open_track_input(a.sequence, "", "");
+      if (in.truth_path.empty()) throw InputError(a.sequence + ": the sequence has no ground truth to compare against");
+      const std::string name = std::string(method) + (refine ? "-refined" : "");
+      const std::string out = (std::filesystem::path(dir) / (name + ".csv")).string();
+      ResultWriter writer;
+      writer.open(out, "", in.model, in.info.width, in.info.height, in.info.fps);
+      platform::Progress progress(fmt::format("compare {} ({} samples{})", method, opts.params.filter.particles,
+                                              refine ? ", refined" : ""),
+                                  in.info.frame_count > 0 ? in.info.frame_count : 0);
+      opts.progress = [&](long long done, long long) { progress.update(done); };
+      MethodRun run;
+      run.name = method;
+      run.particles = opts.params.filter.particles;
+      run.samples = opts.params.filter.particles;
+      if (opts.params.filter.method == ArticulationMethod::kManifold && opts.params.filter.factorised)
+        run.samples = kFingers * opts.params.filter.particles * std::max(1, opts.params.filter.sweeps);
+      run.refined = opts.params.refine.enabled;
+      run.summary = track_sequential(in, a.tracker.space(), opts, writer);
+      progress.finish();
+      if (!writer.close()) throw OutputError(out + ": write failed");
+      run.accuracy = evaluate_accuracy(in.model, read_pose_csv(in.truth_path), read_pose_csv(out));
+      runs.push_back(run);
+    }
   }
   if (a.json) {
     nlohmann::ordered_json j = nlohmann::ordered_json::array();
     for (const auto& r : runs)
       j.push_back({{"method", r.name},
                    {"particles", r.particles},
+                   {"samples", r.samples},
                    {"refined", r.refined},
                    {"ms_per_frame", r.summary.track_ms_mean},
                    {"accuracy", nlohmann::ordered_json::parse(accuracy_json(r.accuracy))}});
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
-  std::string t = fmt::format("{:<28}", "method (samples)");
+  std::string t = fmt::format("{:<28}", "method (particles)");
   for (const auto& r : runs) t += fmt::format(" {:>18}", fmt::format("{} ({})", r.name, r.particles));
+  t += "\n";
+  t += fmt::format("{:<28}", "samples per pass");
+  for (const auto& r : runs) t += fmt::format(" {:>18}", r.samples);
   t += "\n";
   t += fmt::format("{:<28}", "joint refinement");
   for (const auto& r : runs) t += fmt::format(" {:>18}", r.refined ? "yes" : "no");
@@ -141,16 +154,14 @@ int run_compare(CompareArgs& a) {
 }
 
 const RegisterCommand reg(
-    "compare", "Compare random search (5000), CONDENSATION (3000) and the manifold method on a sequence",
+    "compare", "Compare random search (5000), CONDENSATION (3000) and the manifold method, without and with refinement",
     [](CLI::App& sub) -> RunFn {
       auto a = std::make_shared<CompareArgs>();
       sub.add_option("SEQ_DIR", a->sequence, "Sequence folder with ground truth")->required();
       sub.add_option("--out-dir", a->out_dir, "Keep each method's pose CSV here");
       sub.add_flag("--json", a->json, "Print JSON instead of the table");
-      sub.add_flag("--refine-baselines", a->refine_baselines,
-                   "Give random search and CONDENSATION the manifold method's joint refinement too (the paper's "
-                   "baselines have none)");
-      a->tracker.add_to(sub, true);
+      a->tracker.add_to(sub, true, false);
+      sub.add_flag("--no-refine", a->no_refine, "Run the three samplers without the joint-space refinement only");
       return [a] { return run_compare(*a); };
     },
     45);

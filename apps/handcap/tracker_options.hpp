@@ -23,7 +23,8 @@ struct TrackerCliOptions : TrackerConfig {
 
   // `every_method`: the command runs all three samplers (compare), so there
   // is no --method and --particles sets the manifold method's count only.
-  void add_to(CLI::App& sub, bool every_method = false) {
+  // `refine_flag`: the command takes --no-refine from here (compare has its own).
+  void add_to(CLI::App& sub, bool every_method = false, bool refine_flag = true) {
     if (!every_method)
       sub.add_option("--method", method, "Articulation sampler: manifold (the paper's), condensation, random")
           ->capture_default_str()->check(CLI::IsMember({"manifold", "condensation", "random"}));
@@ -35,7 +36,8 @@ struct TrackerCliOptions : TrackerConfig {
     sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, kMaxThreads));
     sub.add_option("--seed", seed, "Random seed (same seed, same output, any thread count)")->capture_default_str();
     sub.add_option("--iterations", iterations, "Divide-and-conquer passes per frame")->capture_default_str()->check(CLI::Range(1, kMaxIterations));
-    sub.add_flag("--no-refine", no_refine, "Skip the joint-space refinement (the paper's method alone)");
+    if (refine_flag)
+      sub.add_flag("--no-refine", no_refine, "Skip the joint-space refinement (the paper's method alone)");
     sub.add_option("--space", space_path, "Configuration space (space.json from learn-space; default: the shipped one)");
     sub.add_option("--param", params, "Set a tracker parameter NAME=VALUE (repeatable; `handcap params` lists them)")
         ->check(CLI::Validator([](std::string& text) { return tracker_param_error(text); }, "NAME=VALUE"));

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include <Eigen/Cholesky>
 #include <tbb/blocked_range.h>
@@ -66,6 +68,47 @@ void ArticulationFilter::configure(const space::ConfigurationSpace& space, const
   prior_mean_ = space::ConfigVector::Zero(dim_);
   prior_chol_ = ConfigMatrix::Identity(dim_, dim_);
   estimate_.x = space::ConfigVector::Zero(dim_);
+  for (auto& fs : finger_)
+    for (auto* v : {&fs.s, &fs.log_like, &fs.log_f, &fs.log_g, &fs.weight}) v->assign(n, 0.0);
+  for (auto& fs : finger_) fs.joints.assign(n, {});
+  // Each finger's segment: its joints in the open-hand basis state and in a
+  // state that curls it (the one curling it alone when the space has it).
+  // The space's basis postures carry the glove data's DIP/PIP ratio; the
+  // sampler holds DIP = dip_pip_ratio * PIP (section 2's constraint), so the
+  // ends' DIPs follow that too.
+  const auto& basis = space.basis();
+  for (int f = 0; f < kFingers; ++f) {
+    const uint8_t bit = static_cast<uint8_t>(1u << f);
+    const space::BasisState* ext = nullptr;
+    const space::BasisState* curl = nullptr;
+    for (const auto& b : basis) {
+      if (b.curled_mask == 0) ext = &b;
+      if (b.curled_mask == bit || (!curl && (b.curled_mask & bit))) curl = &b;
+    }
+    if (!ext || !curl) throw std::invalid_argument("configuration space: no open-hand or curled basis state for finger " +
+                                                   std::to_string(f));
+    JointAngles e = ext->joints, c = curl->joints;
+    if (left_hand_) {
+      e = mirrored_joints(e);
+      c = mirrored_joints(c);
+    }
+    e = clamp_to_limits(model, e);
+    c = clamp_to_limits(model, c);
+    for (int k = 0; k < kJointsPerFinger; ++k) {
+      seg_ext_[static_cast<size_t>(f)][static_cast<size_t>(k)] = e[joint_index(f, k)];
+      seg_curl_[static_cast<size_t>(f)][static_cast<size_t>(k)] = c[joint_index(f, k)];
+    }
+    if (f != kThumb) {
+      seg_ext_[static_cast<size_t>(f)][kFlex3] = params.dip_pip_ratio * seg_ext_[static_cast<size_t>(f)][kFlex2];
+      seg_curl_[static_cast<size_t>(f)][kFlex3] = params.dip_pip_ratio * seg_curl_[static_cast<size_t>(f)][kFlex2];
+    }
+  }
+}
+
+int ArticulationFilter::samples_per_step() const noexcept {
+  if (params_.method == ArticulationMethod::kManifold && params_.factorised)
+    return kFingers * n_ * std::max(1, params_.sweeps);
+  return n_;
 }
 
 JointAngles ArticulationFilter::joints_of(const space::ConfigVector& x) const noexcept {
@@ -125,6 +168,10 @@ FilterStatus ArticulationFilter::step(const Pose& pose, uint64_t frame, int iter
 }
 
 void ArticulationFilter::propose_and_weigh(const Pose& pose, uint64_t frame, int iteration) noexcept {
+  if (params_.method == ArticulationMethod::kManifold && params_.factorised) {
+    factorised_step(pose, frame, iteration);
+    return;
+  }
   // Cumulative weights of the previous posterior set (ancestor draws).
   double acc = 0.0;
   for (int i = 0; i < n_; ++i) {
@@ -136,6 +183,9 @@ void ArticulationFilter::propose_and_weigh(const Pose& pose, uint64_t frame, int
 }
 
 FilterStatus ArticulationFilter::estimate_and_resample(uint64_t frame, int iteration) noexcept {
+  // Factorised: propose_and_weigh() estimated already; there is no hand set to resample.
+  if (params_.method == ArticulationMethod::kManifold && params_.factorised)
+    return factorised_collapsed_ ? FilterStatus::kCollapsed : FilterStatus::kOk;
   const FilterStatus status = normalise_and_estimate();
   if (status == FilterStatus::kOk) {
     update_prior();
@@ -145,6 +195,12 @@ FilterStatus ArticulationFilter::estimate_and_resample(uint64_t frame, int itera
 }
 
 FilterStatus ArticulationFilter::reweight(const Pose& pose) noexcept {
+  if (params_.method == ArticulationMethod::kManifold && params_.factorised) {
+    // A further factorised step for the new pose from the current estimate
+    // (its own random streams: iteration 1).
+    factorised_step(pose, last_frame_, 1);
+    return factorised_collapsed_ ? FilterStatus::kCollapsed : FilterStatus::kOk;
+  }
   weigh(pose);
   const FilterStatus status = normalise_and_estimate();
   if (status == FilterStatus::kOk) update_prior();
@@ -398,6 +454,225 @@ void ArticulationFilter::resample(uint64_t frame, int iteration) noexcept {
     for (size_t i = 0; i < n; ++i) dst[i] = src[ancestors_[i]];
   }
   std::fill(prev_weight_.begin(), prev_weight_.end(), step);
+}
+
+namespace {
+
+// Free joints of a finger under the DIP = r PIP constraint (the thumb has no
+// such coupling: all four).
+constexpr std::array<int, 4> kThumbFree = {kFlex1, kAbd, kFlex2, kFlex3};
+constexpr std::array<int, 3> kFingerFree = {kFlex1, kAbd, kFlex2};
+
+template <class Fn>
+void for_free_slots(int finger, Fn&& fn) {
+  if (finger == kThumb)
+    for (const int k : kThumbFree) fn(k);
+  else
+    for (const int k : kFingerFree) fn(k);
+}
+
+}  // namespace
+
+double ArticulationFilter::finger_log_f(int finger, const std::array<double, kJointsPerFinger>& y,
+                                        const std::array<double, kJointsPerFinger>& centre,
+                                        double scale) const noexcept {
+  double l = 0.0;
+  for_free_slots(finger, [&](int k) {
+    const double q = scale * (k == kAbd ? params_.finger_dynamics_abd_deg : params_.finger_dynamics_deg);
+    const double z = (y[static_cast<size_t>(k)] - centre[static_cast<size_t>(k)]) / q;
+    l += -0.5 * z * z - std::log(q) - 0.5 * kLog2Pi;
+  });
+  if (params_.finger_tube_deg > 0) {
+    // Natural postures lie near the finger's segment (section 4.1: "around a
+    // basis state or on the manifold"): -r^2 / 2, r the distance of the
+    // flexion joints from the segment in units of finger_tube_deg.
+    const size_t fi = static_cast<size_t>(finger);
+    const auto& e = seg_ext_[fi];
+    const auto& c = seg_curl_[fi];
+    double dd = 0.0, pd = 0.0;
+    for_free_slots(finger, [&](int k) {
+      if (k == kAbd) return;
+      const size_t u = static_cast<size_t>(k);
+      dd += (c[u] - e[u]) * (c[u] - e[u]);
+      pd += (y[u] - e[u]) * (c[u] - e[u]);
+    });
+    const double s = dd > 0 ? std::clamp(pd / dd, 0.0, 1.0) : 0.0;
+    double r2 = 0.0;
+    for_free_slots(finger, [&](int k) {
+      if (k == kAbd) return;
+      const size_t u = static_cast<size_t>(k);
+      const double r = y[u] - e[u] - s * (c[u] - e[u]);
+      r2 += r * r;
+    });
+    l -= 0.5 * r2 / (params_.finger_tube_deg * params_.finger_tube_deg);
+  }
+  if (finger != kThumb) {
+    if (params_.abduction_sigma_range_deg > 0) {
+      const double c = std::max(0.0, std::cos(y[kFlex1] * kRadPerDeg));
+      const double sigma = params_.abduction_sigma_min_deg + params_.abduction_sigma_range_deg * c * c;
+      const double z = y[kAbd] / sigma;
+      l += -0.5 * z * z - std::log(sigma);
+    }
+    if (params_.hyperextension_sigma_deg > 0) {
+      const double h = std::min(0.0, y[kFlex1]) / params_.hyperextension_sigma_deg;
+      l += -0.5 * h * h;
+    }
+  }
+  return l;
+}
+
+void ArticulationFilter::sample_finger(const Pose& pose, const JointAngles& hand, int finger, int sweep,
+                                       uint64_t frame, int iteration, int slot) noexcept {
+  const size_t fi = static_cast<size_t>(finger);
+  FingerSamples& fs = finger_[fi];
+  const auto& e = seg_ext_[fi];
+  const auto& c = seg_curl_[fi];
+  const auto& lim = model_->fingers[fi].limits;
+  const double scale = std::pow(std::clamp(params_.sweep_shrink, 1e-3, 1.0), sweep);
+  const double sigma_s = std::max(1e-6, scale * params_.finger_sigma_s);
+  const double alpha = std::clamp(params_.prior_fraction, 0.0, 1.0);
+  const double log_alpha = std::log(std::max(alpha, 1e-300)), log_1ma = std::log(std::max(1.0 - alpha, 1e-300));
+  const double inv_t = 1.0 / std::max(1e-9, likelihood_->params().temperature);
+  std::array<double, kJointsPerFinger> centre{}, d{}, w{}, q{};
+  for (int k = 0; k < kJointsPerFinger; ++k) {
+    centre[static_cast<size_t>(k)] = hand[joint_index(finger, k)];
+    d[static_cast<size_t>(k)] = c[static_cast<size_t>(k)] - e[static_cast<size_t>(k)];
+    w[static_cast<size_t>(k)] = scale * (k == kAbd ? params_.finger_walk_abd_deg : params_.finger_walk_deg);
+    q[static_cast<size_t>(k)] = scale * (k == kAbd ? params_.finger_dynamics_abd_deg : params_.finger_dynamics_deg);
+  }
+  // s_t: the projection of the finger's current joints onto its segment
+  // (section 4.1 with the square of the norm; clamped to the segment).
+  double dd = 0.0, pd = 0.0;
+  for_free_slots(finger, [&](int k) {
+    dd += d[static_cast<size_t>(k)] * d[static_cast<size_t>(k)];
+    pd += (centre[static_cast<size_t>(k)] - e[static_cast<size_t>(k)]) * d[static_cast<size_t>(k)];
+  });
+  const double s_t = dd > 0 ? std::clamp(pd / dd, 0.0, 1.0) : 0.0;
+  // Manifold part of g with s integrated out (as in propose()): the finger's
+  // free joints are N(e + s_t d, W + sigma_s^2 d d^T); Sherman-Morrison with
+  // W diagonal.
+  double log_walk_det = 0.0, a = 0.0;
+  int free_dims = 0;
+  for_free_slots(finger, [&](int k) {
+    const double wk = w[static_cast<size_t>(k)];
+    log_walk_det += 2.0 * std::log(wk);
+    a += d[static_cast<size_t>(k)] * d[static_cast<size_t>(k)] / (wk * wk);
+    ++free_dims;
+  });
+  const double s2 = sigma_s * sigma_s, kk = 1.0 + s2 * a;
+  auto log_manifold = [&](const std::array<double, kJointsPerFinger>& y) {
+    double b = 0.0, cq = 0.0;
+    for_free_slots(finger, [&](int k) {
+      const size_t u = static_cast<size_t>(k);
+      const double inv_w2 = 1.0 / (w[u] * w[u]);
+      const double r = y[u] - e[u] - s_t * d[u];
+      b += r * d[u] * inv_w2;
+      cq += r * r * inv_w2;
+    });
+    return -0.5 * (cq - s2 * b * b / kk + log_walk_det + std::log(kk) + free_dims * kLog2Pi);
+  };
+  auto log_dynamics = [&](const std::array<double, kJointsPerFinger>& y) {
+    double l = 0.0;
+    for_free_slots(finger, [&](int k) {
+      const size_t u = static_cast<size_t>(k);
+      const double z = (y[u] - centre[u]) / q[u];
+      l += -0.5 * z * z - std::log(q[u]) - 0.5 * kLog2Pi;
+    });
+    return l;
+  };
+  JointAngles cand = hand;
+  const uint64_t stream_iteration = 1024 + static_cast<uint64_t>(iteration) * 64 + static_cast<uint64_t>(sweep);
+  for (int i = 0; i < n_; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    kernels::CounterRng rng(kernels::stream_key(params_.seed, frame, stream_iteration,
+                                                static_cast<uint64_t>(finger) * static_cast<uint64_t>(n_) + ui));
+    std::array<double, kJointsPerFinger> y = centre;
+    if (rng.uniform() < alpha) {
+      for_free_slots(finger, [&](int k) { y[static_cast<size_t>(k)] = centre[static_cast<size_t>(k)] + q[static_cast<size_t>(k)] * rng.normal(); });
+      fs.s[ui] = -1.0;
+    } else {
+      const double s = s_t + sigma_s * rng.normal();  // eq. 4
+      for_free_slots(finger, [&](int k) {
+        const size_t u = static_cast<size_t>(k);
+        y[u] = e[u] + s * d[u] + w[u] * rng.normal();  // eqs. 5, 6
+      });
+      fs.s[ui] = s;
+    }
+    for_free_slots(finger, [&](int k) {
+      y[static_cast<size_t>(k)] = std::clamp(y[static_cast<size_t>(k)], lim[static_cast<size_t>(k)].lo, lim[static_cast<size_t>(k)].hi);
+    });
+    if (finger != kThumb)
+      y[kFlex3] = std::clamp(params_.dip_pip_ratio * y[kFlex2], lim[kFlex3].lo, lim[kFlex3].hi);
+    // f and g at the sample as evaluated (within the joint limits).
+    fs.log_f[ui] = finger_log_f(finger, y, centre, scale);
+    fs.log_g[ui] = log_sum_exp(log_alpha + log_dynamics(y), log_1ma + log_manifold(y));
+    for (int k = 0; k < kJointsPerFinger; ++k) cand[joint_index(finger, k)] = y[static_cast<size_t>(k)];
+    fs.log_like[ui] = likelihood_->evaluate_finger(pose, cand, slot).total * inv_t;
+    fs.joints[ui] = y;
+  }
+  // Weights of eq. 7, normalised over the finger's samples; the estimate is
+  // their weighted mean.
+  double mx = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n_; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    double lw = fs.log_like[ui] + fs.log_f[ui] - fs.log_g[ui];
+    if (!std::isfinite(lw)) lw = -std::numeric_limits<double>::infinity();
+    fs.weight[ui] = lw;
+    mx = std::max(mx, lw);
+  }
+  if (!std::isfinite(mx)) {
+    finger_mean_[fi] = centre;
+    finger_ess_[fi] = 0.0;
+    return;
+  }
+  double sum = 0.0, sum2 = 0.0;
+  for (double& v : fs.weight) sum += (v = std::exp(v - mx));
+  std::array<double, kJointsPerFinger> mean{};
+  for (int i = 0; i < n_; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    const double wi = fs.weight[ui] /= sum;
+    sum2 += wi * wi;
+    for (int k = 0; k < kJointsPerFinger; ++k) mean[static_cast<size_t>(k)] += wi * fs.joints[ui][static_cast<size_t>(k)];
+  }
+  finger_mean_[fi] = mean;
+  finger_ess_[fi] = 1.0 / sum2;
+}
+
+void ArticulationFilter::factorised_step(const Pose& pose, uint64_t frame, int iteration) noexcept {
+  last_frame_ = frame;
+  JointAngles hand = estimate_.joints;
+  factorised_collapsed_ = false;
+  const int sweeps = std::max(1, params_.sweeps);
+  for (int sweep = 0; sweep < sweeps; ++sweep) {
+    // Every finger of a sweep against the same hand (Jacobi): the result
+    // does not depend on which thread samples which finger.
+    auto finger_body = [&](int f) {
+      const int slot = arena_ ? std::max(0, tbb::this_task_arena::current_thread_index()) : 0;
+      likelihood_->begin_finger(pose, hand, f, slot);
+      sample_finger(pose, hand, f, sweep, frame, iteration, slot);
+    };
+    if (arena_) {
+      arena_->execute([&] {
+        tbb::parallel_for(tbb::blocked_range<int>(0, kFingers, 1), [&](const tbb::blocked_range<int>& r) {
+          for (int f = r.begin(); f < r.end(); ++f) finger_body(f);
+        });
+      });
+    } else {
+      for (int f = 0; f < kFingers; ++f) finger_body(f);
+    }
+    for (int f = 0; f < kFingers; ++f) {
+      if (finger_ess_[static_cast<size_t>(f)] <= 0.0) factorised_collapsed_ = true;
+      for (int k = 0; k < kJointsPerFinger; ++k) hand[joint_index(f, k)] = finger_mean_[static_cast<size_t>(f)][static_cast<size_t>(k)];
+    }
+  }
+  double ess = 0.0;
+  for (const double v : finger_ess_) ess += v / kFingers;
+  set_refined(hand);
+  estimate_.ess = ess;
+  estimate_.log_likelihood = likelihood_->evaluate(pose, estimate_.joints, 0).total;
+  const space::ManifoldPoint centre = space_->nearest_manifold(estimate_.x);
+  estimate_.manifold = centre.manifold;
+  estimate_.s = centre.s;
 }
 
 }  // namespace handcap

@@ -11,6 +11,8 @@
 //   posterior instead, so that configurations off every manifold stay
 //   reachable. Weights are compensated, pi = f / g * p(Z | X) (eq. 7), with f
 //   the tracking prior p(X_t+1 | Z_t) and g the importance density.
+//   FilterParams::factorised (beyond the paper, the default) runs the same
+//   eqs. 4-7 per finger instead of per hand (see FilterParams).
 // - kCondensation (section 6.2 baseline): sampling importance resampling with
 //   a Gaussian random walk on the resampled previous set, no manifold prior.
 // - kRandomSearch (section 6.2 baseline): samples drawn around the previous
@@ -21,6 +23,7 @@
 // the output is the same for any thread count.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -49,6 +52,42 @@ struct FilterParams {
   double resample_ess = 0.5;        // resample when ESS < this * N (CONDENSATION: always)
   double random_search_scale = 0.6; // random search spread, in PCA standard deviations
   uint64_t seed = 1;
+
+  // Factorised manifold sampling (kManifold only; beyond the paper). Every
+  // L_ij restricted to one finger is either a point or the segment between
+  // that finger's extended and curled basis postures, so the union of the
+  // L_ij (eq. 1) lies in the product of five per-finger segments. Each finger
+  // is sampled on its own segment: s ~ N(s_t, finger_sigma_s) (eq. 4, s_t the
+  // projection of the finger's current joints, s the curl fraction),
+  // y~ = e + s (c - e) (eq. 5), y ~ N(y~, W) (eq. 6, W diagonal in degrees),
+  // with `particles` samples per finger, each weighed by that finger's
+  // likelihood terms with the rest of the hand at the current estimate
+  // (HandLikelihood::evaluate_finger), pi = f / g * p(Z | y) (eq. 7). f is
+  // the tracking prior N(y_t, Q) times the anatomical constraints of section
+  // 2 (DIP = dip_pip_ratio * PIP as a hard constraint, so a finger has three
+  // free joints and the thumb four; a curled finger cannot spread:
+  // abduction ~ N(0, (a_min + a_range cos^2 flex1)^2); MCP hyperextension
+  // ~ half-normal); g is the mixture actually sampled, prior_fraction of it
+  // N(y_t, Q). The fingers of one sweep are sampled against the same hand
+  // (Jacobi, in parallel: no dependence on the thread count); each further
+  // sweep starts from the previous one's estimate with the spreads scaled by
+  // sweep_shrink. The finger's estimate is its weighted mean.
+  bool factorised = true;
+  int sweeps = 2;
+  double sweep_shrink = 0.5;
+  double finger_sigma_s = 0.15;
+  double finger_walk_deg = 5.0;      // W: flexion joints
+  double finger_walk_abd_deg = 2.0;  // W: abduction
+  double finger_dynamics_deg = 10.0;     // Q: flexion joints
+  double finger_dynamics_abd_deg = 4.0;  // Q: abduction
+  // f's configuration term (0: off): -r^2 / (2 tube^2), r the distance of
+  // the finger's flexion joints from its segment (deg): natural postures lie
+  // near the manifolds (section 4.1), also where the image does not show it.
+  double finger_tube_deg = 0.0;
+  double dip_pip_ratio = 2.0 / 3.0;
+  double abduction_sigma_min_deg = 2.5;
+  double abduction_sigma_range_deg = 30.0;
+  double hyperextension_sigma_deg = 4.0;
 };
 
 // Status of one step (hot path: no exceptions).
@@ -92,6 +131,9 @@ class ArticulationFilter {
   const FilterEstimate& estimate() const noexcept { return estimate_; }
   const FilterParams& params() const noexcept { return params_; }
   int particles() const noexcept { return n_; }
+  // Likelihood evaluations of one step (factorised: fingers x particles x
+  // sweeps; otherwise particles).
+  int samples_per_step() const noexcept;
 
   // Model joint angles of a configuration-space point (with the residual).
   JointAngles joints_of(const space::ConfigVector& x) const noexcept;
@@ -102,6 +144,24 @@ class ArticulationFilter {
   const std::vector<double>& log_likelihoods() const noexcept { return log_like_; }
   space::ConfigVector particle(int n) const noexcept;
   double particle_s(int n) const noexcept { return s_[static_cast<size_t>(n)]; }
+  // Factorised sampling: the last sweep's samples of one finger (its four
+  // joints, model degrees), their normalised weights and eq. 7's terms, and
+  // the segment each finger samples along (extended e, curled c).
+  struct FingerSamples {
+    std::vector<std::array<double, kJointsPerFinger>> joints;
+    std::vector<double> s, log_like, log_f, log_g, weight;
+  };
+  const FingerSamples& finger_samples(int finger) const noexcept { return finger_[static_cast<size_t>(finger)]; }
+  const std::array<double, kJointsPerFinger>& finger_extended(int finger) const noexcept {
+    return seg_ext_[static_cast<size_t>(finger)];
+  }
+  const std::array<double, kJointsPerFinger>& finger_curled(int finger) const noexcept {
+    return seg_curl_[static_cast<size_t>(finger)];
+  }
+  // The factorised tracking prior's log density of a finger's joints
+  // (eq. 7's f, up to a constant): N(y_t, Q) times the anatomical terms.
+  double finger_log_f(int finger, const std::array<double, kJointsPerFinger>& y,
+                      const std::array<double, kJointsPerFinger>& centre, double scale) const noexcept;
 
  private:
   void propose(uint64_t frame, int iteration) noexcept;
@@ -110,6 +170,9 @@ class ArticulationFilter {
   void resample(uint64_t frame, int iteration) noexcept;
   void update_prior() noexcept;
   double log_prior_f(const double* x) const noexcept;
+  void factorised_step(const Pose& pose, uint64_t frame, int iteration) noexcept;
+  void sample_finger(const Pose& pose, const JointAngles& hand, int finger, int sweep, uint64_t frame,
+                     int iteration, int slot) noexcept;
 
   const space::ConfigurationSpace* space_ = nullptr;
   const HandModel* model_ = nullptr;
@@ -136,6 +199,14 @@ class ArticulationFilter {
   space::ConfigVector std_;          // sqrt of the PCA variances
   std::vector<double> cumulative_;   // scratch: cumulative weights of the previous set
   FilterEstimate estimate_;
+
+  // Factorised sampling state.
+  std::array<std::array<double, kJointsPerFinger>, kFingers> seg_ext_{}, seg_curl_{};
+  std::array<FingerSamples, kFingers> finger_;
+  std::array<std::array<double, kJointsPerFinger>, kFingers> finger_mean_{};
+  std::array<double, kFingers> finger_ess_{};
+  bool factorised_collapsed_ = false;
+  uint64_t last_frame_ = 0;
 };
 
 }  // namespace handcap

@@ -54,7 +54,14 @@ void HandTracker::configure(const HandModel& model, const space::ConfigurationSp
 
 void HandTracker::configure_components() {
   likelihood_.configure(model_, width_, height_, params_.likelihood, threads_);
-  filter_.configure(*space_, model_, params_.filter, &likelihood_, arena_.get());
+  // One set of section 2's anatomical constraints: the factorised sampler
+  // holds the refinement's (JointRefineParams).
+  FilterParams filter = params_.filter;
+  filter.dip_pip_ratio = params_.refine.dip_pip_ratio;
+  filter.abduction_sigma_min_deg = params_.refine.abduction_sigma_min_deg;
+  filter.abduction_sigma_range_deg = params_.refine.abduction_sigma_range_deg;
+  filter.hyperextension_sigma_deg = params_.refine.hyperextension_sigma_deg;
+  filter_.configure(*space_, model_, filter, &likelihood_, arena_.get());
   refiner_.configure(model_, &likelihood_, arena_.get(), params_.refine);
   palm_.configure(model_, width_, height_, params_.pose);
   rasterizer_.configure(model_);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <csignal>
 #include <cstring>
@@ -18,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "engine/filter/articulation_filter.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
 #include "engine/model/hand_model.hpp"
@@ -271,59 +273,57 @@ TEST(CliCompare, ParticlesSetTheManifoldMethodsCountAndMethodIsNotAnOption) {
   test::TempDir d;
   const std::string seq = make_sequence(d, 2);
   std::string out, err;
-  ASSERT_EQ(test::run_handcap("compare " + quoted(seq) + " --json --particles 12", &out, &err), 0) << err;
+  ASSERT_EQ(test::run_handcap("compare " + quoted(seq) + " --json --no-refine --particles 12", &out, &err), 0) << err;
   const auto j = nlohmann::json::parse(out);
   ASSERT_EQ(j.size(), 3u);
   for (const auto& m : j) {
     const std::string name = m.at("method");
     const int expected = name == "manifold" ? 12 : name == "condensation" ? 3000 : 5000;
     EXPECT_EQ(m.at("particles").get<int>(), expected) << name;
+    // The factorised manifold sampler draws that many per finger and sweep.
+    const int samples = name == "manifold" ? kFingers * 12 * FilterParams{}.sweeps : expected;
+    EXPECT_EQ(m.at("samples").get<int>(), samples) << name;
     EXPECT_EQ(m.at("accuracy").at("frames").get<int>(), 2) << name;
   }
   EXPECT_EQ(test::run_handcap("compare " + quoted(seq) + " --method random", nullptr, &err), exit_code::kUsage);
   EXPECT_NE(err.find("--method"), std::string::npos) << err;
 }
 
-TEST(CliCompare, BaselinesRunWithoutTheRefinementUnlessAskedAndNoRefineTurnsItOffForAll) {
-  // Section 6.2's baselines are samplers "with no constraints": by default
-  // only the manifold method is refined; --refine-baselines refines all
-  // three (and changes the baselines' estimates); --no-refine none.
+TEST(CliCompare, EachMethodRunsWithoutAndWithTheRefinementAndNoRefineKeepsTheFirstThree) {
+  // The table shows what the sampler and what the refinement contribute:
+  // each of the three samplers without, then with the refinement; the
+  // refined runs' joints differ from the unrefined ones (the flag reaches
+  // the tracker). --no-refine runs the unrefined three alone, the same runs.
   test::TempDir d;
   const std::string seq = make_sequence(d, 3);
-  auto refined_flags = [&](const std::string& extra, const std::string& out_dir) {
+  auto run = [&](const std::string& extra, const std::string& out_dir) {
     std::string out, err;
     EXPECT_EQ(test::run_handcap("compare " + quoted(seq) + " --json --particles 12 --out-dir " + quoted(out_dir) + extra,
                                 &out, &err),
               0)
         << err;
-    std::map<std::string, bool> flags;
-    for (const auto& m : nlohmann::json::parse(out)) flags[m.at("method")] = m.at("refined").get<bool>();
-    return flags;
+    return nlohmann::json::parse(out);
   };
-  const std::string plain = d.path() + "/plain", refined = d.path() + "/refined", none = d.path() + "/none";
-  const auto by_default = refined_flags("", plain);
-  EXPECT_FALSE(by_default.at("random"));
-  EXPECT_FALSE(by_default.at("condensation"));
-  EXPECT_TRUE(by_default.at("manifold"));
-  const auto all = refined_flags(" --refine-baselines", refined);
-  EXPECT_TRUE(all.at("random"));
-  EXPECT_TRUE(all.at("condensation"));
-  EXPECT_TRUE(all.at("manifold"));
-  const auto off = refined_flags(" --no-refine", none);
-  EXPECT_FALSE(off.at("random"));
-  EXPECT_FALSE(off.at("condensation"));
-  EXPECT_FALSE(off.at("manifold"));
-  // The flag reaches the tracker: the refined baseline's joints differ, the
-  // manifold method's do not (latency_ms differs between runs: joints only).
+  const std::string both = d.path() + "/both", none = d.path() + "/none";
+  const auto all = run("", both);
+  ASSERT_EQ(all.size(), 6u);
+  const std::array<std::string, 3> methods = {"random", "condensation", "manifold"};
+  for (size_t k = 0; k < 6; ++k) {
+    EXPECT_EQ(all[k].at("method"), methods[k % 3]) << k;
+    EXPECT_EQ(all[k].at("refined").get<bool>(), k >= 3) << k;
+  }
+  const auto off = run(" --no-refine", none);
+  ASSERT_EQ(off.size(), 3u);
+  for (const auto& m : off) EXPECT_FALSE(m.at("refined").get<bool>());
   auto joints = [](const std::string& csv) {
     std::vector<JointAngles> j;
     for (const auto& r : read_pose_csv(csv)) j.push_back(r.joints);
     return j;
   };
-  EXPECT_NE(joints(plain + "/random.csv"), joints(refined + "/random.csv"));
-  EXPECT_NE(joints(plain + "/condensation.csv"), joints(refined + "/condensation.csv"));
-  EXPECT_EQ(joints(plain + "/manifold.csv"), joints(refined + "/manifold.csv"));
-  EXPECT_NE(joints(plain + "/manifold.csv"), joints(none + "/manifold.csv"));
+  for (const auto& m : methods) {
+    EXPECT_NE(joints(both + "/" + m + ".csv"), joints(both + "/" + m + "-refined.csv")) << m;
+    EXPECT_EQ(joints(both + "/" + m + ".csv"), joints(none + "/" + m + ".csv")) << m;
+  }
 }
 
 TEST(CliCompare, TwoRunsAtOnceKeepTheirFilesApartAndLeaveNoneBehind) {
@@ -346,7 +346,7 @@ TEST(CliCompare, TwoRunsAtOnceKeepTheirFilesApartAndLeaveNoneBehind) {
     ASSERT_TRUE(runs[k]->started());
     EXPECT_EQ(runs[k]->wait(300), 0) << test::read_file(d.file("err" + std::to_string(k)));
     const auto j = nlohmann::json::parse(test::read_file(d.file("out" + std::to_string(k))));
-    ASSERT_EQ(j.size(), 3u);
+    ASSERT_EQ(j.size(), 6u);
     for (const auto& m : j) EXPECT_EQ(m.at("accuracy").at("frames").get<int>(), 6) << m.at("method");
   }
   EXPECT_TRUE(std::filesystem::is_empty(tmp));

@@ -139,6 +139,7 @@ TEST(ArticulationFilter, ImportanceWeightsFollowEq7) {
        {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
     FilterParams fp;
     fp.method = method;
+    fp.factorised = false;  // the paper's whole-hand sampler (the factorised one: FactorisedWeightsFollowEq7)
     fp.particles = 400;
     ArticulationFilter f;
     f.configure(sp, sc.model, fp, &sc.like, &arena);
@@ -195,6 +196,7 @@ TEST(ArticulationFilter, ImportanceDensityAtABasisStateIsTheMeanOverItsManifolds
   tbb::task_arena arena(2);
   const space::ConfigurationSpace& sp = sc.space;
   FilterParams fp;
+  fp.factorised = false;
   fp.particles = 300;
   ArticulationFilter f;
   f.configure(sp, sc.model, fp, &sc.like, &arena);
@@ -234,6 +236,7 @@ TEST(ArticulationFilter, ManifoldSamplesFollowEqs4To6) {
   tbb::task_arena arena(2);
   const space::ConfigurationSpace& sp = sc.space;
   FilterParams fp;
+  fp.factorised = false;
   fp.particles = 3000;
   ArticulationFilter f;
   f.configure(sp, sc.model, fp, &sc.like, &arena);
@@ -292,6 +295,7 @@ TEST(ArticulationFilter, AtABasisStateSamplesPickAManifoldFromItUniformly) {
   const std::vector<int>& from_k = sp.manifolds_from(k);
   ASSERT_GE(from_k.size(), 5u);
   FilterParams fp;
+  fp.factorised = false;
   fp.particles = 2000;
   fp.prior_fraction = 0.0;
   fp.walk_scale = 1e-7;
@@ -354,13 +358,14 @@ TEST(ArticulationFilter, SameOutputForOneAndTwoThreadsAndForASeed) {
     std::vector<double> weights, log_like;
     std::vector<space::ConfigVector> estimates;
   };
-  auto run = [&](ArticulationMethod method, int threads, uint64_t seed) {
+  auto run = [&](ArticulationMethod method, bool factorised, int threads, uint64_t seed) {
     tbb::task_arena arena(threads);
     HandLikelihood like;
     like.configure(sc.model, kW, kH, LikelihoodParams{}, threads);
     FilterParams fp;
     fp.method = method;
-    fp.particles = 600;  // enough work for the second thread to take part
+    fp.factorised = factorised;
+    fp.particles = factorised ? 60 : 600;  // enough work for the second thread to take part
     fp.seed = seed;
     ArticulationFilter f;
     f.configure(sc.space, sc.model, fp, &like, &arena);
@@ -373,21 +378,34 @@ TEST(ArticulationFilter, SameOutputForOneAndTwoThreadsAndForASeed) {
     }
     r.weights = f.weights();
     r.log_like = f.log_likelihoods();
+    if (factorised)
+      for (int finger = 0; finger < kFingers; ++finger) {
+        const auto& fs = f.finger_samples(finger);
+        r.weights.insert(r.weights.end(), fs.weight.begin(), fs.weight.end());
+        r.log_like.insert(r.log_like.end(), fs.log_like.begin(), fs.log_like.end());
+      }
     // Whether the second thread took part depends on the scheduler (on a
     // loaded machine TBB may run every block on one thread), so it is not
-    // asserted; 600 particles in blocks give it the chance on an idle machine.
+    // asserted; 600 particles in blocks (five fingers) give it the chance on
+    // an idle machine.
     return r;
   };
-  for (const ArticulationMethod method :
-       {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
-    const Run one = run(method, 1, 5), two = run(method, 2, 5), again = run(method, 2, 5), other = run(method, 2, 6);
-    EXPECT_EQ(one.weights, two.weights) << method_name(method);
-    EXPECT_EQ(one.log_like, two.log_like) << method_name(method);
-    EXPECT_EQ(one.estimates, two.estimates) << method_name(method);
-    EXPECT_EQ(two.log_like, again.log_like) << method_name(method);
-    EXPECT_EQ(two.estimates, again.estimates) << method_name(method);
-    EXPECT_NE(two.log_like, other.log_like) << method_name(method);
-    EXPECT_NE(two.estimates.back(), other.estimates.back()) << method_name(method);
+  struct Case {
+    ArticulationMethod method;
+    bool factorised;
+  };
+  for (const Case c : {Case{ArticulationMethod::kManifold, true}, Case{ArticulationMethod::kManifold, false},
+                       Case{ArticulationMethod::kCondensation, false}, Case{ArticulationMethod::kRandomSearch, false}}) {
+    const std::string name = std::string(method_name(c.method)) + (c.factorised ? " (factorised)" : "");
+    const Run one = run(c.method, c.factorised, 1, 5), two = run(c.method, c.factorised, 2, 5),
+              again = run(c.method, c.factorised, 2, 5), other = run(c.method, c.factorised, 2, 6);
+    EXPECT_EQ(one.weights, two.weights) << name;
+    EXPECT_EQ(one.log_like, two.log_like) << name;
+    EXPECT_EQ(one.estimates, two.estimates) << name;
+    EXPECT_EQ(two.log_like, again.log_like) << name;
+    EXPECT_EQ(two.estimates, again.estimates) << name;
+    EXPECT_NE(two.log_like, other.log_like) << name;
+    EXPECT_NE(two.estimates.back(), other.estimates.back()) << name;
   }
 }
 
@@ -404,14 +422,191 @@ TEST(ArticulationFilter, EstimateMovesTowardTheRenderedArticulation) {
   const double before = mean_abs_joint_error(start, truth);
   for (const ArticulationMethod method :
        {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
-    FilterParams fp;
-    fp.method = method;
-    fp.particles = 150;
-    ArticulationFilter f;
-    f.configure(sc.space, sc.model, fp, &sc.like, &arena);
-    f.reset(start);
-    for (int k = 0; k < 6; ++k) ASSERT_EQ(f.step(sc.pose, 1 + k, 0), FilterStatus::kOk);
-    EXPECT_LT(mean_abs_joint_error(f.estimate().joints, truth), 0.5 * before) << method_name(method);
+    for (const bool factorised : {false, true}) {
+      if (factorised && method != ArticulationMethod::kManifold) continue;
+      FilterParams fp;
+      fp.method = method;
+      fp.factorised = factorised;
+      fp.particles = factorised ? 30 : 150;
+      ArticulationFilter f;
+      f.configure(sc.space, sc.model, fp, &sc.like, &arena);
+      f.reset(start);
+      for (int k = 0; k < 6; ++k) ASSERT_EQ(f.step(sc.pose, 1 + k, 0), FilterStatus::kOk);
+      EXPECT_LT(mean_abs_joint_error(f.estimate().joints, truth), 0.5 * before)
+          << method_name(method) << (factorised ? " (factorised)" : "");
+    }
+  }
+}
+
+namespace {
+
+// The free joints of a finger in the factorised sampler (DIP = r PIP for the
+// four fingers, all four joints for the thumb).
+std::vector<int> free_slots(int finger) {
+  return finger == kThumb ? std::vector<int>{kFlex1, kAbd, kFlex2, kFlex3} : std::vector<int>{kFlex1, kAbd, kFlex2};
+}
+
+// A start posture between the segments' ends and off them: each finger
+// hooked a little (PIP ahead of the MCP), which no point of its
+// extended-curled segment holds.
+JointAngles off_segment_start() {
+  JointAngles j{};
+  for (int f = 0; f < kFingers; ++f) {
+    j[joint_index(f, kFlex1)] = f == kThumb ? 25.0 : 15.0;
+    j[joint_index(f, kAbd)] = f == kThumb ? 10.0 : 0.0;
+    j[joint_index(f, kFlex2)] = f == kThumb ? 30.0 : 55.0;
+    j[joint_index(f, kFlex3)] = f == kThumb ? 35.0 : 55.0 * 2.0 / 3.0;
+  }
+  return j;
+}
+
+}  // namespace
+
+TEST(ArticulationFilter, FactorisedWeightsFollowEq7PerFinger) {
+  // Per finger, from the exposed samples: f = N(y_t, Q) times the anatomical
+  // and segment terms, g = alpha N(y_t, Q) + (1 - alpha) N(e + s_t d, W + sigma_s^2 d d^T)
+  // (eqs. 4-6 with s integrated out), weights ∝ L f / g normalised over the
+  // finger's samples, DIP = r PIP, and the estimate their weighted mean.
+  Scene sc;
+  sc.show(test::named_posture("grasp"), 8);
+  tbb::task_arena arena(2);
+  FilterParams fp;
+  fp.particles = 200;
+  fp.sweeps = 1;
+  ArticulationFilter f;
+  f.configure(sc.space, sc.model, fp, &sc.like, &arena);
+  const JointAngles start = clamp_to_limits(sc.model, off_segment_start());
+  f.reset(start);
+  ASSERT_EQ(f.step(sc.pose, 3, 0), FilterStatus::kOk);
+  ASSERT_EQ(f.samples_per_step(), kFingers * fp.particles);
+  for (int finger = 0; finger < kFingers; ++finger) {
+    const auto& fs = f.finger_samples(finger);
+    ASSERT_EQ(fs.weight.size(), static_cast<size_t>(fp.particles));
+    const auto& e = f.finger_extended(finger);
+    const auto& c = f.finger_curled(finger);
+    const std::vector<int> slots = free_slots(finger);
+    const int k = static_cast<int>(slots.size());
+    space::ConfigVector y_t(k), ext(k), dir(k), q(k), w(k);
+    for (int u = 0; u < k; ++u) {
+      const int sl = slots[static_cast<size_t>(u)];
+      y_t[u] = start[joint_index(finger, sl)];
+      ext[u] = e[static_cast<size_t>(sl)];
+      dir[u] = c[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)];
+      q[u] = sl == kAbd ? fp.finger_dynamics_abd_deg : fp.finger_dynamics_deg;
+      w[u] = sl == kAbd ? fp.finger_walk_abd_deg : fp.finger_walk_deg;
+    }
+    const double s_t = std::clamp((y_t - ext).dot(dir) / dir.squaredNorm(), 0.0, 1.0);
+    Eigen::MatrixXd man_cov = Eigen::MatrixXd(w.array().square().matrix().asDiagonal());
+    man_cov += fp.finger_sigma_s * fp.finger_sigma_s * Eigen::VectorXd(dir) * Eigen::VectorXd(dir).transpose();
+    std::vector<double> lw(fs.weight.size());
+    double mx = -std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < fs.weight.size(); ++i) {
+      const auto& y = fs.joints[i];
+      if (finger != kThumb) {
+        EXPECT_NEAR(y[kFlex3], fp.dip_pip_ratio * y[kFlex2], 1e-9);
+      }
+      space::ConfigVector v(k);
+      for (int u = 0; u < k; ++u) v[u] = y[static_cast<size_t>(slots[static_cast<size_t>(u)])];
+      const double l_dyn = log_normal_diag(v, y_t, q);
+      double l_anat = 0.0;
+      if (fp.finger_tube_deg > 0) {
+        // Distance of the flexion joints from the segment (abduction aside).
+        double dd = 0.0, pd = 0.0;
+        for (const int sl : slots) {
+          if (sl == kAbd) continue;
+          const double dk = c[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)];
+          dd += dk * dk;
+          pd += (y[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)]) * dk;
+        }
+        const double sp = std::clamp(pd / dd, 0.0, 1.0);
+        double r2 = 0.0;
+        for (const int sl : slots) {
+          if (sl == kAbd) continue;
+          const double r = y[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)] -
+                           sp * (c[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)]);
+          r2 += r * r;
+        }
+        l_anat -= 0.5 * r2 / (fp.finger_tube_deg * fp.finger_tube_deg);
+      }
+      if (finger != kThumb) {
+        const double cs = std::max(0.0, std::cos(y[kFlex1] * kRadPerDeg));
+        const double sigma = fp.abduction_sigma_min_deg + fp.abduction_sigma_range_deg * cs * cs;
+        l_anat += -0.5 * (y[kAbd] / sigma) * (y[kAbd] / sigma) - std::log(sigma);
+        const double h = std::min(0.0, y[kFlex1]) / fp.hyperextension_sigma_deg;
+        l_anat += -0.5 * h * h;
+      }
+      EXPECT_NEAR(fs.log_f[i], l_dyn + l_anat, 1e-9 * (1.0 + std::fabs(l_dyn + l_anat))) << finger << " " << i;
+      const double l_man = log_normal_full(v, ext + s_t * dir, man_cov);
+      const double a = fp.prior_fraction;
+      const double lg = std::log(a * std::exp(l_dyn) + (1.0 - a) * std::exp(l_man));
+      EXPECT_NEAR(fs.log_g[i], lg, 1e-8 * (1.0 + std::fabs(lg))) << finger << " " << i;
+      lw[i] = fs.log_like[i] + fs.log_f[i] - fs.log_g[i];
+      mx = std::max(mx, lw[i]);
+    }
+    double sum = 0.0;
+    for (const double l : lw) sum += std::exp(l - mx);
+    std::array<double, kJointsPerFinger> mean{};
+    for (size_t i = 0; i < lw.size(); ++i) {
+      const double wi = std::exp(lw[i] - mx) / sum;
+      EXPECT_NEAR(fs.weight[i], wi, 1e-12 + 1e-9 * wi) << finger << " " << i;
+      for (int sl = 0; sl < kJointsPerFinger; ++sl) mean[static_cast<size_t>(sl)] += wi * fs.joints[i][static_cast<size_t>(sl)];
+    }
+    for (int sl = 0; sl < kJointsPerFinger; ++sl)
+      EXPECT_NEAR(f.estimate().joints[joint_index(finger, sl)], mean[static_cast<size_t>(sl)], 1e-9) << finger << " " << sl;
+  }
+}
+
+TEST(ArticulationFilter, FactorisedWeightsWithAFlatLikelihoodRecoverTheTrackingPrior) {
+  // Known answer of eq. 7: with a likelihood that says nothing (tempered
+  // flat), pi = f / g, and the weighted samples represent f whatever g drew
+  // them from. f is here N(y_t, Q) alone (the anatomical and segment terms
+  // off), so the
+  // weighted mean of every finger's free joints is y_t, although 80% of the
+  // samples were drawn around the segment, away from y_t: their plain mean
+  // is pulled toward it (which the check also asserts, so that a g that
+  // ignored the manifold part would fail here too).
+  Scene sc;
+  sc.show(test::named_posture("open"), 9);
+  LikelihoodParams lp;
+  lp.temperature = 1e12;
+  HandLikelihood flat;
+  flat.configure(sc.model, kW, kH, lp, 2);
+  flat.prepare_frame(sc.frames.maps());
+  tbb::task_arena arena(2);
+  FilterParams fp;
+  fp.particles = 6000;
+  fp.sweeps = 1;
+  fp.prior_fraction = 0.2;
+  fp.finger_dynamics_deg = 6.0;
+  fp.finger_dynamics_abd_deg = 3.0;
+  fp.abduction_sigma_range_deg = 0.0;
+  fp.hyperextension_sigma_deg = 0.0;
+  fp.finger_tube_deg = 0.0;
+  ArticulationFilter f;
+  f.configure(sc.space, sc.model, fp, &flat, &arena);
+  const JointAngles start = clamp_to_limits(sc.model, off_segment_start());
+  f.reset(start);
+  ASSERT_EQ(f.step(sc.pose, 4, 0), FilterStatus::kOk);
+  for (int finger = 0; finger < kFingers; ++finger) {
+    const auto& fs = f.finger_samples(finger);
+    double sum2 = 0.0;
+    for (const double w : fs.weight) sum2 += w * w;
+    const double ess = 1.0 / sum2;
+    for (const int sl : free_slots(finger)) {
+      double weighted = 0.0, plain = 0.0;
+      for (size_t i = 0; i < fs.weight.size(); ++i) {
+        weighted += fs.weight[i] * fs.joints[i][static_cast<size_t>(sl)];
+        plain += fs.joints[i][static_cast<size_t>(sl)] / static_cast<double>(fs.weight.size());
+      }
+      const double truth = start[joint_index(finger, sl)];
+      const double q = sl == kAbd ? fp.finger_dynamics_abd_deg : fp.finger_dynamics_deg;
+      // Monte Carlo error of a self-normalised estimate with this ESS.
+      const double tolerance = 5.0 * q / std::sqrt(ess);
+      EXPECT_NEAR(weighted, truth, tolerance) << "finger " << finger << " joint " << sl;
+      if (sl == kFlex2 && finger != kThumb) {
+        EXPECT_GT(std::fabs(plain - truth), 3.0 * tolerance) << finger;
+      }
+    }
   }
 }
 
