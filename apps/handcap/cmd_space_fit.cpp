@@ -8,9 +8,10 @@
 //   manifold  the same for the projection onto the nearest L_ij (eq. 1,
 //             section 4.1), with its distance in space units;
 //   basis     the same for the nearest of the 28 basis states;
-//   finger    the same for the projection of each finger onto its own
-//             extended-curled segment with DIP = r PIP (the factorised
-//             sampler's manifolds, FilterParams::factorised).
+//   finger    the same for the projection of each finger onto the nearest
+//             of its own segments with DIP = r PIP (the factorised
+//             sampler's manifolds, FilterParams::factorised; --param-free:
+//             the defaults, curled ends at the flexion limits, hook state).
 // Each as mean / median / 90th percentile over the postures, with the paper's
 // four joints (index PIP, middle MCP, ring PIP, ring abduction) for each.
 #include <algorithm>
@@ -109,19 +110,15 @@ int run_space_fit(const SpaceFitArgs& a) {
     add(basis, theta, best_joints);
     JointAngles proj = theta;
     for (int f = 0; f < kFingers; ++f) {
-      const auto& e = filter.finger_extended(f);
-      const auto& c = filter.finger_curled(f);
-      const std::vector<int> slots =
-          f == kThumb ? std::vector<int>{kFlex1, kAbd, kFlex2, kFlex3} : std::vector<int>{kFlex1, kAbd, kFlex2};
-      double dd = 0.0, pd = 0.0;
-      for (const int k : slots) {
-        const double d = c[static_cast<size_t>(k)] - e[static_cast<size_t>(k)];
-        dd += d * d;
-        pd += (theta[joint_index(f, k)] - e[static_cast<size_t>(k)]) * d;
-      }
-      const double s = dd > 0 ? std::clamp(pd / dd, 0.0, 1.0) : 0.0;
+      std::array<double, kJointsPerFinger> y{};
+      for (int k = 0; k < kJointsPerFinger; ++k) y[static_cast<size_t>(k)] = theta[joint_index(f, k)];
+      const auto near = filter.nearest_finger_segment(f, y, false);
+      const auto& seg = filter.finger_segments(f)[static_cast<size_t>(near.segment)];
+      const auto& e = filter.finger_states(f)[static_cast<size_t>(seg.first)];
+      const auto& c = filter.finger_states(f)[static_cast<size_t>(seg.second)];
       for (int k = 0; k < kJointsPerFinger; ++k)
-        proj[joint_index(f, k)] = e[static_cast<size_t>(k)] + s * (c[static_cast<size_t>(k)] - e[static_cast<size_t>(k)]);
+        proj[joint_index(f, k)] =
+            e[static_cast<size_t>(k)] + near.s * (c[static_cast<size_t>(k)] - e[static_cast<size_t>(k)]);
       if (f != kThumb) proj[joint_index(f, kFlex3)] = fp.dip_pip_ratio * proj[joint_index(f, kFlex2)];
     }
     add(finger, theta, proj);

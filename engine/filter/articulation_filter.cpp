@@ -29,6 +29,28 @@ double log_sum_exp(double a, double b) {
 
 }  // namespace
 
+namespace {
+
+// Free joints of a finger under the DIP = r PIP constraint (the thumb has no
+// such coupling: all four).
+constexpr std::array<int, 4> kThumbFree = {kFlex1, kAbd, kFlex2, kFlex3};
+constexpr std::array<int, 3> kFingerFree = {kFlex1, kAbd, kFlex2};
+
+// The free slots as a fixed array, -1 past the last.
+constexpr std::array<int, 4> free_slots_of(int finger) {
+  return finger == kThumb ? kThumbFree : std::array<int, 4>{kFlex1, kAbd, kFlex2, -1};
+}
+
+template <class Fn>
+void for_free_slots(int finger, Fn&& fn) {
+  if (finger == kThumb)
+    for (const int k : kThumbFree) fn(k);
+  else
+    for (const int k : kFingerFree) fn(k);
+}
+
+}  // namespace
+
 const char* method_name(ArticulationMethod m) noexcept {
   switch (m) {
     case ArticulationMethod::kManifold: return "manifold";
@@ -98,11 +120,73 @@ void ArticulationFilter::configure(const space::ConfigurationSpace& space, const
       seg_ext_[static_cast<size_t>(f)][static_cast<size_t>(k)] = e[joint_index(f, k)];
       seg_curl_[static_cast<size_t>(f)][static_cast<size_t>(k)] = c[joint_index(f, k)];
     }
+    if (params.curled_at_limits > (f == kThumb ? 1 : 0)) {
+      // "Fully curled" (section 2) as the model's flexion limits, no spread.
+      const auto& lim = model.fingers[static_cast<size_t>(f)].limits;
+      auto& cf = seg_curl_[static_cast<size_t>(f)];
+      cf[kFlex1] = lim[kFlex1].hi;
+      cf[kAbd] = std::clamp(0.0, lim[kAbd].lo, lim[kAbd].hi);
+      cf[kFlex2] = lim[kFlex2].hi;
+      cf[kFlex3] = lim[kFlex3].hi;
+    }
     if (f != kThumb) {
       seg_ext_[static_cast<size_t>(f)][kFlex3] = params.dip_pip_ratio * seg_ext_[static_cast<size_t>(f)][kFlex2];
-      seg_curl_[static_cast<size_t>(f)][kFlex3] = params.dip_pip_ratio * seg_curl_[static_cast<size_t>(f)][kFlex2];
+      seg_curl_[static_cast<size_t>(f)][kFlex3] =
+          std::clamp(params.dip_pip_ratio * seg_curl_[static_cast<size_t>(f)][kFlex2],
+                     model.fingers[static_cast<size_t>(f)].limits[kFlex3].lo,
+                     model.fingers[static_cast<size_t>(f)].limits[kFlex3].hi);
+    }
+    // The finger's states and segments: extended - curled (the restriction
+    // of the L_ij), and with hook_state the hooked finger (MCP as extended,
+    // PIP and DIP as curled) joined to both.
+    auto& st = finger_states_[static_cast<size_t>(f)];
+    auto& sg = finger_segments_[static_cast<size_t>(f)];
+    st.clear();
+    sg.clear();
+    st.push_back(seg_ext_[static_cast<size_t>(f)]);
+    st.push_back(seg_curl_[static_cast<size_t>(f)]);
+    sg.push_back({0, 1});
+    if (params.hook_state && f != kThumb) {
+      std::array<double, kJointsPerFinger> hook = seg_ext_[static_cast<size_t>(f)];
+      hook[kFlex2] = seg_curl_[static_cast<size_t>(f)][kFlex2];
+      hook[kFlex3] = seg_curl_[static_cast<size_t>(f)][kFlex3];
+      st.push_back(hook);
+      sg.push_back({0, 2});
+      sg.push_back({2, 1});
     }
   }
+}
+
+ArticulationFilter::SegmentPoint ArticulationFilter::nearest_finger_segment(
+    int finger, const std::array<double, kJointsPerFinger>& y, bool flexion_only) const noexcept {
+  const size_t fi = static_cast<size_t>(finger);
+  SegmentPoint best;
+  best.distance2 = std::numeric_limits<double>::infinity();
+  for (size_t m = 0; m < finger_segments_[fi].size(); ++m) {
+    const auto& a = finger_states_[fi][static_cast<size_t>(finger_segments_[fi][m].first)];
+    const auto& b = finger_states_[fi][static_cast<size_t>(finger_segments_[fi][m].second)];
+    double dd = 0.0, pd = 0.0;
+    for (const int k : free_slots_of(finger)) {
+      if (k < 0 || (flexion_only && k == kAbd)) continue;
+      const size_t u = static_cast<size_t>(k);
+      dd += (b[u] - a[u]) * (b[u] - a[u]);
+      pd += (y[u] - a[u]) * (b[u] - a[u]);
+    }
+    const double sm = dd > 0 ? std::clamp(pd / dd, 0.0, 1.0) : 0.0;
+    double r2 = 0.0;
+    for (const int k : free_slots_of(finger)) {
+      if (k < 0 || (flexion_only && k == kAbd)) continue;
+      const size_t u = static_cast<size_t>(k);
+      const double r = y[u] - a[u] - sm * (b[u] - a[u]);
+      r2 += r * r;
+    }
+    if (r2 < best.distance2) {
+      best.segment = static_cast<int>(m);
+      best.s = sm;
+      best.distance2 = r2;
+    }
+  }
+  return best;
 }
 
 int ArticulationFilter::samples_per_step() const noexcept {
@@ -456,22 +540,6 @@ void ArticulationFilter::resample(uint64_t frame, int iteration) noexcept {
   std::fill(prev_weight_.begin(), prev_weight_.end(), step);
 }
 
-namespace {
-
-// Free joints of a finger under the DIP = r PIP constraint (the thumb has no
-// such coupling: all four).
-constexpr std::array<int, 4> kThumbFree = {kFlex1, kAbd, kFlex2, kFlex3};
-constexpr std::array<int, 3> kFingerFree = {kFlex1, kAbd, kFlex2};
-
-template <class Fn>
-void for_free_slots(int finger, Fn&& fn) {
-  if (finger == kThumb)
-    for (const int k : kThumbFree) fn(k);
-  else
-    for (const int k : kFingerFree) fn(k);
-}
-
-}  // namespace
 
 double ArticulationFilter::finger_log_f(int finger, const std::array<double, kJointsPerFinger>& y,
                                         const std::array<double, kJointsPerFinger>& centre,
@@ -483,27 +551,10 @@ double ArticulationFilter::finger_log_f(int finger, const std::array<double, kJo
     l += -0.5 * z * z - std::log(q) - 0.5 * kLog2Pi;
   });
   if (params_.finger_tube_deg > 0) {
-    // Natural postures lie near the finger's segment (section 4.1: "around a
-    // basis state or on the manifold"): -r^2 / 2, r the distance of the
-    // flexion joints from the segment in units of finger_tube_deg.
-    const size_t fi = static_cast<size_t>(finger);
-    const auto& e = seg_ext_[fi];
-    const auto& c = seg_curl_[fi];
-    double dd = 0.0, pd = 0.0;
-    for_free_slots(finger, [&](int k) {
-      if (k == kAbd) return;
-      const size_t u = static_cast<size_t>(k);
-      dd += (c[u] - e[u]) * (c[u] - e[u]);
-      pd += (y[u] - e[u]) * (c[u] - e[u]);
-    });
-    const double s = dd > 0 ? std::clamp(pd / dd, 0.0, 1.0) : 0.0;
-    double r2 = 0.0;
-    for_free_slots(finger, [&](int k) {
-      if (k == kAbd) return;
-      const size_t u = static_cast<size_t>(k);
-      const double r = y[u] - e[u] - s * (c[u] - e[u]);
-      r2 += r * r;
-    });
+    // Natural postures lie near the finger's segments (section 4.1: "around
+    // a basis state or on the manifold"): -r^2 / 2, r the distance of the
+    // flexion joints from the nearest segment in units of finger_tube_deg.
+    const double r2 = nearest_finger_segment(finger, y, true).distance2;
     l -= 0.5 * r2 / (params_.finger_tube_deg * params_.finger_tube_deg);
   }
   if (finger != kThumb) {
@@ -525,51 +576,89 @@ void ArticulationFilter::sample_finger(const Pose& pose, const JointAngles& hand
                                        uint64_t frame, int iteration, int slot) noexcept {
   const size_t fi = static_cast<size_t>(finger);
   FingerSamples& fs = finger_[fi];
-  const auto& e = seg_ext_[fi];
-  const auto& c = seg_curl_[fi];
   const auto& lim = model_->fingers[fi].limits;
+  const auto& states = finger_states_[fi];
+  const auto& segments = finger_segments_[fi];
   const double scale = std::pow(std::clamp(params_.sweep_shrink, 1e-3, 1.0), sweep);
   const double sigma_s = std::max(1e-6, scale * params_.finger_sigma_s);
-  const double alpha = std::clamp(params_.prior_fraction, 0.0, 1.0);
+  const double alpha = std::clamp(params_.finger_prior_fraction, 0.0, 1.0);
   const double log_alpha = std::log(std::max(alpha, 1e-300)), log_1ma = std::log(std::max(1.0 - alpha, 1e-300));
   const double inv_t = 1.0 / std::max(1e-9, likelihood_->params().temperature);
-  std::array<double, kJointsPerFinger> centre{}, d{}, w{}, q{};
+  std::array<double, kJointsPerFinger> centre{}, w{}, q{};
   for (int k = 0; k < kJointsPerFinger; ++k) {
     centre[static_cast<size_t>(k)] = hand[joint_index(finger, k)];
-    d[static_cast<size_t>(k)] = c[static_cast<size_t>(k)] - e[static_cast<size_t>(k)];
     w[static_cast<size_t>(k)] = scale * (k == kAbd ? params_.finger_walk_abd_deg : params_.finger_walk_deg);
     q[static_cast<size_t>(k)] = scale * (k == kAbd ? params_.finger_dynamics_abd_deg : params_.finger_dynamics_deg);
   }
-  // s_t: the projection of the finger's current joints onto its segment
-  // (section 4.1 with the square of the norm; clamped to the segment).
-  double dd = 0.0, pd = 0.0;
-  for_free_slots(finger, [&](int k) {
-    dd += d[static_cast<size_t>(k)] * d[static_cast<size_t>(k)];
-    pd += (centre[static_cast<size_t>(k)] - e[static_cast<size_t>(k)]) * d[static_cast<size_t>(k)];
-  });
-  const double s_t = dd > 0 ? std::clamp(pd / dd, 0.0, 1.0) : 0.0;
-  // Manifold part of g with s integrated out (as in propose()): the finger's
-  // free joints are N(e + s_t d, W + sigma_s^2 d d^T); Sherman-Morrison with
-  // W diagonal.
-  double log_walk_det = 0.0, a = 0.0;
+  // Section 4.1 per finger: the finger's current joints projected onto the
+  // nearest segment (s_t); within basis_radius of a state, every segment
+  // from that state is chosen with the same probability and s starts at the
+  // state. Each choice c is a segment from a_c to b_c with centre s_c.
+  struct Choice {
+    std::array<double, kJointsPerFinger> a, d;
+    double s_centre;
+  };
+  std::array<Choice, kMaxFingerSegments> choices{};
+  int n_choices = 0;
+  const SegmentPoint near = nearest_finger_segment(finger, centre, false);
+  {
+    const auto& seg = segments[static_cast<size_t>(near.segment)];
+    int at_state = -1;
+    if (near.s <= params_.basis_radius) at_state = seg.first;
+    else if (near.s >= 1.0 - params_.basis_radius) at_state = seg.second;
+    for (size_t m = 0; m < segments.size(); ++m) {
+      const auto& sm = segments[m];
+      if (at_state >= 0 ? (sm.first != at_state && sm.second != at_state) : static_cast<int>(m) != near.segment)
+        continue;
+      Choice& c = choices[static_cast<size_t>(n_choices++)];
+      const auto& a = states[static_cast<size_t>(sm.first)];
+      const auto& b = states[static_cast<size_t>(sm.second)];
+      c.a = a;
+      for (int k = 0; k < kJointsPerFinger; ++k) c.d[static_cast<size_t>(k)] = b[static_cast<size_t>(k)] - a[static_cast<size_t>(k)];
+      c.s_centre = at_state < 0 ? near.s : (sm.first == at_state ? 0.0 : 1.0);
+    }
+  }
+  // Manifold part of g with s integrated out (as in propose()): for choice
+  // c the finger's free joints are N(a_c + s_c d_c, W + sigma_s^2 d_c d_c^T)
+  // (Sherman-Morrison, W diagonal); g's manifold part is their mean.
+  double log_walk_det = 0.0;
   int free_dims = 0;
   for_free_slots(finger, [&](int k) {
-    const double wk = w[static_cast<size_t>(k)];
-    log_walk_det += 2.0 * std::log(wk);
-    a += d[static_cast<size_t>(k)] * d[static_cast<size_t>(k)] / (wk * wk);
+    log_walk_det += 2.0 * std::log(w[static_cast<size_t>(k)]);
     ++free_dims;
   });
-  const double s2 = sigma_s * sigma_s, kk = 1.0 + s2 * a;
-  auto log_manifold = [&](const std::array<double, kJointsPerFinger>& y) {
-    double b = 0.0, cq = 0.0;
+  std::array<double, kMaxFingerSegments> choice_a{};
+  for (int m = 0; m < n_choices; ++m) {
+    double a = 0.0;
     for_free_slots(finger, [&](int k) {
       const size_t u = static_cast<size_t>(k);
-      const double inv_w2 = 1.0 / (w[u] * w[u]);
-      const double r = y[u] - e[u] - s_t * d[u];
-      b += r * d[u] * inv_w2;
-      cq += r * r * inv_w2;
+      a += choices[static_cast<size_t>(m)].d[u] * choices[static_cast<size_t>(m)].d[u] / (w[u] * w[u]);
     });
-    return -0.5 * (cq - s2 * b * b / kk + log_walk_det + std::log(kk) + free_dims * kLog2Pi);
+    choice_a[static_cast<size_t>(m)] = a;
+  }
+  const double s2 = sigma_s * sigma_s;
+  auto log_manifold = [&](const std::array<double, kJointsPerFinger>& y) {
+    double mx = -std::numeric_limits<double>::infinity(), sum = 0.0;
+    for (int m = 0; m < n_choices; ++m) {
+      const Choice& c = choices[static_cast<size_t>(m)];
+      double b = 0.0, cq = 0.0;
+      for_free_slots(finger, [&](int k) {
+        const size_t u = static_cast<size_t>(k);
+        const double inv_w2 = 1.0 / (w[u] * w[u]);
+        const double r = y[u] - c.a[u] - c.s_centre * c.d[u];
+        b += r * c.d[u] * inv_w2;
+        cq += r * r * inv_w2;
+      });
+      const double kk = 1.0 + s2 * choice_a[static_cast<size_t>(m)];
+      const double l = -0.5 * (cq - s2 * b * b / kk + log_walk_det + std::log(kk) + free_dims * kLog2Pi);
+      if (l > mx) {
+        sum = sum * std::exp(mx - l) + 1.0;
+        mx = l;
+      } else {
+        sum += std::exp(l - mx);
+      }
+    }
+    return mx + std::log(sum / n_choices);
   };
   auto log_dynamics = [&](const std::array<double, kJointsPerFinger>& y) {
     double l = 0.0;
@@ -591,10 +680,11 @@ void ArticulationFilter::sample_finger(const Pose& pose, const JointAngles& hand
       for_free_slots(finger, [&](int k) { y[static_cast<size_t>(k)] = centre[static_cast<size_t>(k)] + q[static_cast<size_t>(k)] * rng.normal(); });
       fs.s[ui] = -1.0;
     } else {
-      const double s = s_t + sigma_s * rng.normal();  // eq. 4
+      const Choice& c = choices[n_choices > 1 ? rng.below(static_cast<uint32_t>(n_choices)) : 0];
+      const double s = c.s_centre + sigma_s * rng.normal();  // eq. 4
       for_free_slots(finger, [&](int k) {
         const size_t u = static_cast<size_t>(k);
-        y[u] = e[u] + s * d[u] + w[u] * rng.normal();  // eqs. 5, 6
+        y[u] = c.a[u] + s * c.d[u] + w[u] * rng.normal();  // eqs. 5, 6
       });
       fs.s[ui] = s;
     }

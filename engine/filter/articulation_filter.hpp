@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -43,7 +44,9 @@ bool parse_method(const std::string& text, ArticulationMethod& out) noexcept;
 
 struct FilterParams {
   ArticulationMethod method = ArticulationMethod::kManifold;
-  int particles = 40;  // measured best for accuracy within the latency budget (docs/tuning.md)
+  // Samples per step: per finger and sweep for the factorised sampler (5 x 60
+  // = a tenth of CONDENSATION's 3000, docs/sampler.md), per hand otherwise.
+  int particles = 60;
   double sigma_s = 0.12;            // eq. 4: spread along the manifold (fraction of b_i b_j)
   double walk_scale = 0.35;         // eq. 6: Sigma = walk_scale^2 diag(PCA variances)
   double basis_radius = 0.06;       // |s_t| or |1 - s_t| below this: "at a basis state"
@@ -67,23 +70,31 @@ struct FilterParams {
   // 2 (DIP = dip_pip_ratio * PIP as a hard constraint, so a finger has three
   // free joints and the thumb four; a curled finger cannot spread:
   // abduction ~ N(0, (a_min + a_range cos^2 flex1)^2); MCP hyperextension
-  // ~ half-normal); g is the mixture actually sampled, prior_fraction of it
-  // N(y_t, Q). The fingers of one sweep are sampled against the same hand
+  // ~ half-normal; near the finger's segments, finger_tube_deg); g is the
+  // mixture actually sampled, finger_prior_fraction of it N(y_t, Q). The fingers of one sweep are sampled against the same hand
   // (Jacobi, in parallel: no dependence on the thread count); each further
   // sweep starts from the previous one's estimate with the spreads scaled by
   // sweep_shrink. The finger's estimate is its weighted mean.
   bool factorised = true;
-  int sweeps = 2;
+  int sweeps = 1;
   double sweep_shrink = 0.5;
+  double finger_prior_fraction = 0.5;  // share of each finger's samples drawn from N(y_t, Q)
   double finger_sigma_s = 0.15;
-  double finger_walk_deg = 5.0;      // W: flexion joints
+  double finger_walk_deg = 4.0;      // W: flexion joints
   double finger_walk_abd_deg = 2.0;  // W: abduction
-  double finger_dynamics_deg = 10.0;     // Q: flexion joints
+  double finger_dynamics_deg = 6.0;      // Q: flexion joints
   double finger_dynamics_abd_deg = 4.0;  // Q: abduction
   // f's configuration term (0: off): -r^2 / (2 tube^2), r the distance of
   // the finger's flexion joints from its segment (deg): natural postures lie
   // near the manifolds (section 4.1), also where the image does not show it.
-  double finger_tube_deg = 0.0;
+  double finger_tube_deg = 6.0;
+  // The segments' curled ends: 0 the space's curled basis postures (glove
+  // grasps); 1 the fingers' at the model's flexion limits with no spread
+  // (the thumb's from the space); 2 the thumb's at its limits too.
+  int curled_at_limits = 1;
+  // A third state per finger (not the thumb): hooked, the MCP as extended and
+  // PIP, DIP as curled, joined by segments to both (beyond the paper's two).
+  bool hook_state = true;
   double dip_pip_ratio = 2.0 / 3.0;
   double abduction_sigma_min_deg = 2.5;
   double abduction_sigma_range_deg = 30.0;
@@ -158,6 +169,24 @@ class ArticulationFilter {
   const std::array<double, kJointsPerFinger>& finger_curled(int finger) const noexcept {
     return seg_curl_[static_cast<size_t>(finger)];
   }
+  // The factorised sampler's per-finger states (0 extended, 1 curled, 2
+  // hooked with hook_state) and segments between them (state indices).
+  static constexpr int kMaxFingerSegments = 3;
+  const std::vector<std::array<double, kJointsPerFinger>>& finger_states(int finger) const noexcept {
+    return finger_states_[static_cast<size_t>(finger)];
+  }
+  const std::vector<std::pair<int, int>>& finger_segments(int finger) const noexcept {
+    return finger_segments_[static_cast<size_t>(finger)];
+  }
+  // The nearest of a finger's segments to y (free joints, Euclidean in
+  // degrees; flexion_only leaves the abduction out): segment index, s in
+  // [0, 1] from its first state, squared distance.
+  struct SegmentPoint {
+    int segment = 0;
+    double s = 0.0, distance2 = 0.0;
+  };
+  SegmentPoint nearest_finger_segment(int finger, const std::array<double, kJointsPerFinger>& y,
+                                      bool flexion_only) const noexcept;
   // The factorised tracking prior's log density of a finger's joints
   // (eq. 7's f, up to a constant): N(y_t, Q) times the anatomical terms.
   double finger_log_f(int finger, const std::array<double, kJointsPerFinger>& y,
@@ -202,6 +231,8 @@ class ArticulationFilter {
 
   // Factorised sampling state.
   std::array<std::array<double, kJointsPerFinger>, kFingers> seg_ext_{}, seg_curl_{};
+  std::array<std::vector<std::array<double, kJointsPerFinger>>, kFingers> finger_states_;
+  std::array<std::vector<std::pair<int, int>>, kFingers> finger_segments_;
   std::array<FingerSamples, kFingers> finger_;
   std::array<std::array<double, kJointsPerFinger>, kFingers> finger_mean_{};
   std::array<double, kFingers> finger_ess_{};

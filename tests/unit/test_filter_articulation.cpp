@@ -446,113 +446,165 @@ std::vector<int> free_slots(int finger) {
   return finger == kThumb ? std::vector<int>{kFlex1, kAbd, kFlex2, kFlex3} : std::vector<int>{kFlex1, kAbd, kFlex2};
 }
 
-// A start posture between the segments' ends and off them: each finger
-// hooked a little (PIP ahead of the MCP), which no point of its
-// extended-curled segment holds.
+// A start posture off every finger segment: each finger flexed at the MCP
+// with the PIP nearly straight (no point of the extended-curled, extended-
+// hooked or hooked-curled segments is near it).
 JointAngles off_segment_start() {
   JointAngles j{};
   for (int f = 0; f < kFingers; ++f) {
-    j[joint_index(f, kFlex1)] = f == kThumb ? 25.0 : 15.0;
+    j[joint_index(f, kFlex1)] = f == kThumb ? 25.0 : 45.0;
     j[joint_index(f, kAbd)] = f == kThumb ? 10.0 : 0.0;
-    j[joint_index(f, kFlex2)] = f == kThumb ? 30.0 : 55.0;
-    j[joint_index(f, kFlex3)] = f == kThumb ? 35.0 : 55.0 * 2.0 / 3.0;
+    j[joint_index(f, kFlex2)] = f == kThumb ? 30.0 : 20.0;
+    j[joint_index(f, kFlex3)] = f == kThumb ? 35.0 : 20.0 * 2.0 / 3.0;
   }
   return j;
+}
+
+// Squared distance of the flexion joints (abduction aside) of y from a
+// finger's nearest segment, and that segment with y's parameter on it,
+// recomputed from the exposed states and segments.
+struct Nearest {
+  int segment = -1;
+  double s = 0, r2 = 1e300;
+};
+Nearest nearest_segment(const ArticulationFilter& f, int finger, const std::array<double, kJointsPerFinger>& y,
+                        const std::vector<int>& slots, bool flexion_only) {
+  Nearest best;
+  const auto& st = f.finger_states(finger);
+  const auto& sg = f.finger_segments(finger);
+  for (size_t m = 0; m < sg.size(); ++m) {
+    const auto& a = st[static_cast<size_t>(sg[m].first)];
+    const auto& b = st[static_cast<size_t>(sg[m].second)];
+    double dd = 0.0, pd = 0.0;
+    for (const int sl : slots) {
+      if (flexion_only && sl == kAbd) continue;
+      const size_t u = static_cast<size_t>(sl);
+      dd += (b[u] - a[u]) * (b[u] - a[u]);
+      pd += (y[u] - a[u]) * (b[u] - a[u]);
+    }
+    const double sp = std::clamp(pd / dd, 0.0, 1.0);
+    double r2 = 0.0;
+    for (const int sl : slots) {
+      if (flexion_only && sl == kAbd) continue;
+      const size_t u = static_cast<size_t>(sl);
+      const double r = y[u] - a[u] - sp * (b[u] - a[u]);
+      r2 += r * r;
+    }
+    if (r2 < best.r2) best = {static_cast<int>(m), sp, r2};
+  }
+  return best;
 }
 
 }  // namespace
 
 TEST(ArticulationFilter, FactorisedWeightsFollowEq7PerFinger) {
   // Per finger, from the exposed samples: f = N(y_t, Q) times the anatomical
-  // and segment terms, g = alpha N(y_t, Q) + (1 - alpha) N(e + s_t d, W + sigma_s^2 d d^T)
-  // (eqs. 4-6 with s integrated out), weights ∝ L f / g normalised over the
-  // finger's samples, DIP = r PIP, and the estimate their weighted mean.
-  Scene sc;
-  sc.show(test::named_posture("grasp"), 8);
-  tbb::task_arena arena(2);
-  FilterParams fp;
-  fp.particles = 200;
-  fp.sweeps = 1;
-  ArticulationFilter f;
-  f.configure(sc.space, sc.model, fp, &sc.like, &arena);
-  const JointAngles start = clamp_to_limits(sc.model, off_segment_start());
-  f.reset(start);
-  ASSERT_EQ(f.step(sc.pose, 3, 0), FilterStatus::kOk);
-  ASSERT_EQ(f.samples_per_step(), kFingers * fp.particles);
-  for (int finger = 0; finger < kFingers; ++finger) {
-    const auto& fs = f.finger_samples(finger);
-    ASSERT_EQ(fs.weight.size(), static_cast<size_t>(fp.particles));
-    const auto& e = f.finger_extended(finger);
-    const auto& c = f.finger_curled(finger);
-    const std::vector<int> slots = free_slots(finger);
-    const int k = static_cast<int>(slots.size());
-    space::ConfigVector y_t(k), ext(k), dir(k), q(k), w(k);
-    for (int u = 0; u < k; ++u) {
-      const int sl = slots[static_cast<size_t>(u)];
-      y_t[u] = start[joint_index(finger, sl)];
-      ext[u] = e[static_cast<size_t>(sl)];
-      dir[u] = c[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)];
-      q[u] = sl == kAbd ? fp.finger_dynamics_abd_deg : fp.finger_dynamics_deg;
-      w[u] = sl == kAbd ? fp.finger_walk_abd_deg : fp.finger_walk_deg;
-    }
-    const double s_t = std::clamp((y_t - ext).dot(dir) / dir.squaredNorm(), 0.0, 1.0);
-    Eigen::MatrixXd man_cov = Eigen::MatrixXd(w.array().square().matrix().asDiagonal());
-    man_cov += fp.finger_sigma_s * fp.finger_sigma_s * Eigen::VectorXd(dir) * Eigen::VectorXd(dir).transpose();
-    std::vector<double> lw(fs.weight.size());
-    double mx = -std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < fs.weight.size(); ++i) {
-      const auto& y = fs.joints[i];
-      if (finger != kThumb) {
-        EXPECT_NEAR(y[kFlex3], fp.dip_pip_ratio * y[kFlex2], 1e-9);
+  // and segment terms, g = alpha N(y_t, Q) + (1 - alpha) p_m, p_m the
+  // density of eqs. 4-6 with s integrated out on the nearest segment
+  // (N(a + s_t d, W + sigma_s^2 d d^T)), or at a state the mean over the
+  // segments from it; weights ∝ L f / g normalised over the finger's
+  // samples, DIP = r PIP, and the estimate their weighted mean. The start
+  // is off every segment, and the open hand is at a state.
+  for (const bool at_state : {false, true}) {
+    Scene sc;
+    sc.show(test::named_posture("grasp"), 8);
+    tbb::task_arena arena(2);
+    FilterParams fp;
+    fp.particles = 200;
+    ArticulationFilter f;
+    f.configure(sc.space, sc.model, fp, &sc.like, &arena);
+    JointAngles start = clamp_to_limits(sc.model, off_segment_start());
+    if (at_state)
+      for (int finger = 0; finger < kFingers; ++finger)
+        for (int sl = 0; sl < kJointsPerFinger; ++sl)
+          start[joint_index(finger, sl)] = f.finger_states(finger)[0][static_cast<size_t>(sl)];
+    f.reset(start);
+    ASSERT_EQ(f.step(sc.pose, 3, 0), FilterStatus::kOk);
+    ASSERT_EQ(f.samples_per_step(), kFingers * fp.particles * fp.sweeps);
+    for (int finger = 0; finger < kFingers; ++finger) {
+      const auto& fs = f.finger_samples(finger);
+      ASSERT_EQ(fs.weight.size(), static_cast<size_t>(fp.particles));
+      const std::vector<int> slots = free_slots(finger);
+      const int k = static_cast<int>(slots.size());
+      std::array<double, kJointsPerFinger> y_arr{};
+      space::ConfigVector y_t(k), q(k), w(k);
+      for (int u = 0; u < k; ++u) {
+        const int sl = slots[static_cast<size_t>(u)];
+        y_t[u] = start[joint_index(finger, sl)];
+        y_arr[static_cast<size_t>(sl)] = y_t[u];
+        q[u] = sl == kAbd ? fp.finger_dynamics_abd_deg : fp.finger_dynamics_deg;
+        w[u] = sl == kAbd ? fp.finger_walk_abd_deg : fp.finger_walk_deg;
       }
-      space::ConfigVector v(k);
-      for (int u = 0; u < k; ++u) v[u] = y[static_cast<size_t>(slots[static_cast<size_t>(u)])];
-      const double l_dyn = log_normal_diag(v, y_t, q);
-      double l_anat = 0.0;
-      if (fp.finger_tube_deg > 0) {
-        // Distance of the flexion joints from the segment (abduction aside).
-        double dd = 0.0, pd = 0.0;
-        for (const int sl : slots) {
-          if (sl == kAbd) continue;
-          const double dk = c[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)];
-          dd += dk * dk;
-          pd += (y[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)]) * dk;
+      // The proposal's segments: the nearest, or every one from the state.
+      const Nearest near = nearest_segment(f, finger, y_arr, slots, false);
+      const auto& st = f.finger_states(finger);
+      const auto& sg = f.finger_segments(finger);
+      int state = -1;
+      if (near.s <= fp.basis_radius) state = sg[static_cast<size_t>(near.segment)].first;
+      if (near.s >= 1.0 - fp.basis_radius) state = sg[static_cast<size_t>(near.segment)].second;
+      EXPECT_EQ(state >= 0, at_state) << finger;
+      struct Component {
+        space::ConfigVector mean;
+        Eigen::MatrixXd cov;
+      };
+      std::vector<Component> parts;
+      for (size_t m = 0; m < sg.size(); ++m) {
+        if (state >= 0 ? (sg[m].first != state && sg[m].second != state) : static_cast<int>(m) != near.segment) continue;
+        space::ConfigVector a(k), dir(k);
+        for (int u = 0; u < k; ++u) {
+          const size_t sl = static_cast<size_t>(slots[static_cast<size_t>(u)]);
+          a[u] = st[static_cast<size_t>(sg[m].first)][sl];
+          dir[u] = st[static_cast<size_t>(sg[m].second)][sl] - a[u];
         }
-        const double sp = std::clamp(pd / dd, 0.0, 1.0);
-        double r2 = 0.0;
-        for (const int sl : slots) {
-          if (sl == kAbd) continue;
-          const double r = y[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)] -
-                           sp * (c[static_cast<size_t>(sl)] - e[static_cast<size_t>(sl)]);
-          r2 += r * r;
+        const double s_c = state < 0 ? near.s : (sg[m].first == state ? 0.0 : 1.0);
+        Eigen::MatrixXd cov = Eigen::MatrixXd(w.array().square().matrix().asDiagonal());
+        cov += fp.finger_sigma_s * fp.finger_sigma_s * Eigen::VectorXd(dir) * Eigen::VectorXd(dir).transpose();
+        parts.push_back({a + s_c * dir, cov});
+      }
+      ASSERT_FALSE(parts.empty());
+      if (at_state && finger != kThumb) {
+        EXPECT_EQ(parts.size(), 2u) << finger;  // to curled and to hooked
+      }
+      std::vector<double> lw(fs.weight.size());
+      double mx = -std::numeric_limits<double>::infinity();
+      for (size_t i = 0; i < fs.weight.size(); ++i) {
+        const auto& y = fs.joints[i];
+        if (finger != kThumb) {
+          EXPECT_NEAR(y[kFlex3], fp.dip_pip_ratio * y[kFlex2], 1e-9);
         }
-        l_anat -= 0.5 * r2 / (fp.finger_tube_deg * fp.finger_tube_deg);
+        space::ConfigVector v(k);
+        for (int u = 0; u < k; ++u) v[u] = y[static_cast<size_t>(slots[static_cast<size_t>(u)])];
+        const double l_dyn = log_normal_diag(v, y_t, q);
+        double l_prior = -0.5 * nearest_segment(f, finger, y, slots, true).r2 / (fp.finger_tube_deg * fp.finger_tube_deg);
+        if (finger != kThumb) {
+          const double cs = std::max(0.0, std::cos(y[kFlex1] * kRadPerDeg));
+          const double sigma = fp.abduction_sigma_min_deg + fp.abduction_sigma_range_deg * cs * cs;
+          l_prior += -0.5 * (y[kAbd] / sigma) * (y[kAbd] / sigma) - std::log(sigma);
+          const double h = std::min(0.0, y[kFlex1]) / fp.hyperextension_sigma_deg;
+          l_prior += -0.5 * h * h;
+        }
+        EXPECT_NEAR(fs.log_f[i], l_dyn + l_prior, 1e-9 * (1.0 + std::fabs(l_dyn + l_prior))) << finger << " " << i;
+        double pm = 0.0;
+        for (const auto& c : parts) pm += std::exp(log_normal_full(v, c.mean, c.cov)) / static_cast<double>(parts.size());
+        const double a = fp.finger_prior_fraction;
+        const double lg = std::log(a * std::exp(l_dyn) + (1.0 - a) * pm);
+        EXPECT_NEAR(fs.log_g[i], lg, 1e-8 * (1.0 + std::fabs(lg))) << finger << " " << i;
+        lw[i] = fs.log_like[i] + fs.log_f[i] - fs.log_g[i];
+        mx = std::max(mx, lw[i]);
       }
-      if (finger != kThumb) {
-        const double cs = std::max(0.0, std::cos(y[kFlex1] * kRadPerDeg));
-        const double sigma = fp.abduction_sigma_min_deg + fp.abduction_sigma_range_deg * cs * cs;
-        l_anat += -0.5 * (y[kAbd] / sigma) * (y[kAbd] / sigma) - std::log(sigma);
-        const double h = std::min(0.0, y[kFlex1]) / fp.hyperextension_sigma_deg;
-        l_anat += -0.5 * h * h;
+      double sum = 0.0;
+      for (const double l : lw) sum += std::exp(l - mx);
+      std::array<double, kJointsPerFinger> mean{};
+      for (size_t i = 0; i < lw.size(); ++i) {
+        const double wi = std::exp(lw[i] - mx) / sum;
+        EXPECT_NEAR(fs.weight[i], wi, 1e-12 + 1e-9 * wi) << finger << " " << i;
+        for (int sl = 0; sl < kJointsPerFinger; ++sl)
+          mean[static_cast<size_t>(sl)] += wi * fs.joints[i][static_cast<size_t>(sl)];
       }
-      EXPECT_NEAR(fs.log_f[i], l_dyn + l_anat, 1e-9 * (1.0 + std::fabs(l_dyn + l_anat))) << finger << " " << i;
-      const double l_man = log_normal_full(v, ext + s_t * dir, man_cov);
-      const double a = fp.prior_fraction;
-      const double lg = std::log(a * std::exp(l_dyn) + (1.0 - a) * std::exp(l_man));
-      EXPECT_NEAR(fs.log_g[i], lg, 1e-8 * (1.0 + std::fabs(lg))) << finger << " " << i;
-      lw[i] = fs.log_like[i] + fs.log_f[i] - fs.log_g[i];
-      mx = std::max(mx, lw[i]);
+      for (int sl = 0; sl < kJointsPerFinger; ++sl)
+        EXPECT_NEAR(f.estimate().joints[joint_index(finger, sl)], mean[static_cast<size_t>(sl)], 1e-9)
+            << finger << " " << sl;
     }
-    double sum = 0.0;
-    for (const double l : lw) sum += std::exp(l - mx);
-    std::array<double, kJointsPerFinger> mean{};
-    for (size_t i = 0; i < lw.size(); ++i) {
-      const double wi = std::exp(lw[i] - mx) / sum;
-      EXPECT_NEAR(fs.weight[i], wi, 1e-12 + 1e-9 * wi) << finger << " " << i;
-      for (int sl = 0; sl < kJointsPerFinger; ++sl) mean[static_cast<size_t>(sl)] += wi * fs.joints[i][static_cast<size_t>(sl)];
-    }
-    for (int sl = 0; sl < kJointsPerFinger; ++sl)
-      EXPECT_NEAR(f.estimate().joints[joint_index(finger, sl)], mean[static_cast<size_t>(sl)], 1e-9) << finger << " " << sl;
   }
 }
 
@@ -576,7 +628,7 @@ TEST(ArticulationFilter, FactorisedWeightsWithAFlatLikelihoodRecoverTheTrackingP
   FilterParams fp;
   fp.particles = 6000;
   fp.sweeps = 1;
-  fp.prior_fraction = 0.2;
+  fp.finger_prior_fraction = 0.2;
   fp.finger_dynamics_deg = 6.0;
   fp.finger_dynamics_abd_deg = 3.0;
   fp.abduction_sigma_range_deg = 0.0;
@@ -604,7 +656,7 @@ TEST(ArticulationFilter, FactorisedWeightsWithAFlatLikelihoodRecoverTheTrackingP
       const double tolerance = 5.0 * q / std::sqrt(ess);
       EXPECT_NEAR(weighted, truth, tolerance) << "finger " << finger << " joint " << sl;
       if (sl == kFlex2 && finger != kThumb) {
-        EXPECT_GT(std::fabs(plain - truth), 3.0 * tolerance) << finger;
+        EXPECT_GT(std::fabs(plain - truth), 3.0 * tolerance) << finger;  // the segments pull the PIP up
       }
     }
   }
