@@ -29,9 +29,9 @@ struct TrackerCliOptions : TrackerConfig {
       sub.add_option("--method", method, "Articulation sampler: manifold (the paper's), condensation, random")
           ->capture_default_str()->check(CLI::IsMember({"manifold", "condensation", "random"}));
     sub.add_option("--particles", particles,
-                   every_method ? "Samples per frame of the manifold method (default 40); the baselines keep the "
+                   every_method ? "Samples of the manifold method (default 60, per finger when factorised); the baselines keep the "
                                   "paper's (CONDENSATION 3000, random 5000)"
-                                : "Samples per frame (default: manifold 40, condensation 3000, random 5000)")
+                                : "Samples per frame (default: manifold 60 per finger, condensation 3000, random 5000)")
         ->check(CLI::Range(1, kMaxParticles));
     sub.add_option("--threads", threads, "Threads for the particle weighting")->capture_default_str()->check(CLI::Range(1, kMaxThreads));
     sub.add_option("--seed", seed, "Random seed (same seed, same output, any thread count)")->capture_default_str();
