@@ -21,6 +21,7 @@
 
 #include "engine/filter/articulation_filter.hpp"
 #include "engine/io/pose_csv.hpp"
+#include "engine/space/configuration_space.hpp"
 #include "engine/io/sequence_json.hpp"
 #include "engine/model/hand_model.hpp"
 #include "engine/synth/synth.hpp"
@@ -324,6 +325,65 @@ TEST(CliCompare, EachMethodRunsWithoutAndWithTheRefinementAndNoRefineKeepsTheFir
     EXPECT_NE(joints(both + "/" + m + ".csv"), joints(both + "/" + m + "-refined.csv")) << m;
     EXPECT_EQ(joints(both + "/" + m + ".csv"), joints(none + "/" + m + ".csv")) << m;
   }
+}
+
+TEST(CliLikelihoodCheck, TheTruthItselfIsNeverOffAndAFingerMovedFarScoresBelowIt) {
+  // Known answers: the truth as the estimate leaves no finger off; with the
+  // index finger curled 40 deg more in every frame it is off in every
+  // frame, and on these clean frames the true finger scores higher.
+  test::TempDir d;
+  const std::string seq = make_sequence(d, 4, 640, 480);
+  std::string out, err;
+  ASSERT_EQ(test::run_handcap("likelihood-check " + quoted(seq) + " " + quoted(seq + "/truth.csv") + " --json", &out,
+                              &err),
+            0)
+      << err;
+  auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j.at("frames").get<int>(), 4);
+  for (const char* f : {"thumb", "index", "middle", "ring", "little"}) EXPECT_EQ(j.at(f).at("frames_off").get<int>(), 0) << f;
+  auto rows = read_pose_csv(seq + "/truth.csv");
+  for (auto& r : rows) {
+    r.joints[joint_index(kIndex, kFlex1)] += 40.0;
+    r.joints[joint_index(kIndex, kFlex2)] += 40.0;
+  }
+  const std::string moved = d.file("moved.csv");
+  write_pose_csv(moved, rows);
+  ASSERT_EQ(test::run_handcap("likelihood-check " + quoted(seq) + " " + quoted(moved) + " --json", &out, &err), 0) << err;
+  j = nlohmann::json::parse(out);
+  EXPECT_EQ(j.at("index").at("frames_off").get<int>(), 4);
+  EXPECT_EQ(j.at("index").at("truth_scores_higher").get<int>(), 4);
+  EXPECT_GT(j.at("index").at("median_margin_nats").get<double>(), 0.0);
+  EXPECT_EQ(j.at("middle").at("frames_off").get<int>(), 0);
+}
+
+TEST(CliSpaceFit, APostureOnAFingerSegmentIsOnItAndTheSpaceReportsEveryApproximation) {
+  // Every finger at its extended state (the open basis posture with DIP =
+  // 2/3 PIP) lies on the factorised sampler's segments: no error there but
+  // the CSV's rounding, while the PCA space (DIP = 0.234 PIP) loses some.
+  test::TempDir d;
+  const space::ConfigurationSpace& sp = space::default_space();
+  ArticulationFilter f;
+  FilterParams fp;
+  f.configure(sp, default_hand_model(), fp, nullptr, nullptr);
+  PoseRecord r;
+  r.frame = 0;
+  r.pose.tx = 320;
+  r.pose.ty = 240;
+  r.pose.s = 1;
+  for (int finger = 0; finger < kFingers; ++finger)
+    for (int k = 0; k < kJointsPerFinger; ++k)
+      r.joints[joint_index(finger, k)] = f.finger_states(finger)[0][static_cast<size_t>(k)];
+  const std::string csv = d.file("open.csv");
+  write_pose_csv(csv, {r});
+  std::string out, err;
+  ASSERT_EQ(test::run_handcap("space-fit " + quoted(csv) + " --json", &out, &err), 0) << err;
+  const auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j.at("postures").get<int>(), 1);
+  EXPECT_NEAR(j.at("finger").at("joints_mean_abs_deg").at("mean").get<double>(), 0.0, 1e-3);  // the CSV rounds the angles
+  EXPECT_GT(j.at("recon").at("joints_mean_abs_deg").at("mean").get<double>(), 0.01);
+  for (const char* k : {"recon", "manifold", "basis", "finger"})
+    for (const char* q : {"index_pip", "middle_mcp", "ring_pip", "ring_abd"}) EXPECT_TRUE(j.at(k).contains(q)) << k << q;
+  EXPECT_NE(test::run_handcap("space-fit", nullptr, &err), 0);
 }
 
 TEST(CliCompare, TwoRunsAtOnceKeepTheirFilesApartAndLeaveNoneBehind) {
