@@ -59,22 +59,29 @@ struct FilterParams {
   // Factorised manifold sampling (kManifold only; beyond the paper). Every
   // L_ij restricted to one finger is either a point or the segment between
   // that finger's extended and curled basis postures, so the union of the
-  // L_ij (eq. 1) lies in the product of five per-finger segments. Each finger
-  // is sampled on its own segment: s ~ N(s_t, finger_sigma_s) (eq. 4, s_t the
-  // projection of the finger's current joints, s the curl fraction),
-  // y~ = e + s (c - e) (eq. 5), y ~ N(y~, W) (eq. 6, W diagonal in degrees),
-  // with `particles` samples per finger, each weighed by that finger's
-  // likelihood terms with the rest of the hand at the current estimate
-  // (HandLikelihood::evaluate_finger), pi = f / g * p(Z | y) (eq. 7). f is
-  // the tracking prior N(y_t, Q) times the anatomical constraints of section
-  // 2 (DIP = dip_pip_ratio * PIP as a hard constraint, so a finger has three
-  // free joints and the thumb four; a curled finger cannot spread:
-  // abduction ~ N(0, (a_min + a_range cos^2 flex1)^2); MCP hyperextension
-  // ~ half-normal; near the finger's segments, finger_tube_deg); g is the
-  // mixture actually sampled, finger_prior_fraction of it N(y_t, Q). The fingers of one sweep are sampled against the same hand
+  // L_ij (eq. 1) lies in the product of per-finger segments. Each finger is
+  // sampled on its own states and segments (finger_states(): extended,
+  // curled, and with hook_state hooked): its current joints y_t are
+  // projected onto the nearest segment (s_t); within basis_radius of a
+  // state every segment from it is chosen with the same probability (the
+  // paper's rule at a basis state, section 4.1); then s ~ N(s_t,
+  // finger_sigma_s) (eq. 4), y~ = a + s (b - a) (eq. 5), y ~ N(y~, W)
+  // (eq. 6, W diagonal in degrees), `particles` samples per finger, each
+  // weighed by that finger's likelihood terms with the rest of the hand at
+  // the current estimate (HandLikelihood::evaluate_finger),
+  // pi = f / g * p(Z | y) (eq. 7). f is the tracking prior N(y_t, Q) times
+  // the anatomical constraints of section 2 (DIP = dip_pip_ratio * PIP as a
+  // hard constraint, so a finger has three free joints and the thumb four;
+  // a curled finger cannot spread: abduction ~ N(0, (a_min + a_range
+  // cos^2 flex1)^2); MCP hyperextension ~ half-normal) and a term that
+  // keeps postures near the segments (finger_tube_deg); g is the mixture
+  // actually sampled, finger_prior_fraction of it N(y_t, Q), s integrated
+  // out. The fingers of one sweep are sampled against the same hand
   // (Jacobi, in parallel: no dependence on the thread count); each further
-  // sweep starts from the previous one's estimate with the spreads scaled by
-  // sweep_shrink. The finger's estimate is its weighted mean.
+  // sweep starts from the previous one's estimate with the spreads scaled
+  // by sweep_shrink. A finger's estimate is its samples' weighted mean.
+  // HandTracker sets the anatomical fields below from JointRefineParams
+  // (one set of constraints for the sampler and the refinement).
   bool factorised = true;
   int sweeps = 1;
   double sweep_shrink = 0.5;
@@ -85,8 +92,9 @@ struct FilterParams {
   double finger_dynamics_deg = 6.0;      // Q: flexion joints
   double finger_dynamics_abd_deg = 4.0;  // Q: abduction
   // f's configuration term (0: off): -r^2 / (2 tube^2), r the distance of
-  // the finger's flexion joints from its segment (deg): natural postures lie
-  // near the manifolds (section 4.1), also where the image does not show it.
+  // the finger's flexion joints from its nearest segment (deg): natural
+  // postures lie near the manifolds (section 4.1), also where the image
+  // does not show it.
   double finger_tube_deg = 6.0;
   // The segments' curled ends: 0 the space's curled basis postures (glove
   // grasps); 1 the fingers' at the model's flexion limits with no spread
@@ -107,7 +115,7 @@ enum class FilterStatus : uint8_t { kOk, kCollapsed /* every weight zero or non-
 struct FilterEstimate {
   space::ConfigVector x;       // configuration-space estimate
   JointAngles joints{};        // model joint angles (degrees), clamped to the model's limits
-  double log_likelihood = 0;   // of the best particle
+  double log_likelihood = 0;   // of the best particle (factorised: of the estimate)
   double ess = 0;              // effective sample size after weighting
   int manifold = -1;           // nearest manifold used by the proposal
   double s = 0;                // its line parameter
