@@ -139,6 +139,7 @@ TEST(ArticulationFilter, ImportanceWeightsFollowEq7) {
        {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
     FilterParams fp;
     fp.method = method;
+    fp.factorised = false;  // the paper's whole-hand sampler (the factorised one: FactorisedWeightsFollowEq7)
     fp.particles = 400;
     ArticulationFilter f;
     f.configure(sp, sc.model, fp, &sc.like, &arena);
@@ -195,6 +196,7 @@ TEST(ArticulationFilter, ImportanceDensityAtABasisStateIsTheMeanOverItsManifolds
   tbb::task_arena arena(2);
   const space::ConfigurationSpace& sp = sc.space;
   FilterParams fp;
+  fp.factorised = false;
   fp.particles = 300;
   ArticulationFilter f;
   f.configure(sp, sc.model, fp, &sc.like, &arena);
@@ -234,6 +236,7 @@ TEST(ArticulationFilter, ManifoldSamplesFollowEqs4To6) {
   tbb::task_arena arena(2);
   const space::ConfigurationSpace& sp = sc.space;
   FilterParams fp;
+  fp.factorised = false;
   fp.particles = 3000;
   ArticulationFilter f;
   f.configure(sp, sc.model, fp, &sc.like, &arena);
@@ -292,6 +295,7 @@ TEST(ArticulationFilter, AtABasisStateSamplesPickAManifoldFromItUniformly) {
   const std::vector<int>& from_k = sp.manifolds_from(k);
   ASSERT_GE(from_k.size(), 5u);
   FilterParams fp;
+  fp.factorised = false;
   fp.particles = 2000;
   fp.prior_fraction = 0.0;
   fp.walk_scale = 1e-7;
@@ -354,13 +358,14 @@ TEST(ArticulationFilter, SameOutputForOneAndTwoThreadsAndForASeed) {
     std::vector<double> weights, log_like;
     std::vector<space::ConfigVector> estimates;
   };
-  auto run = [&](ArticulationMethod method, int threads, uint64_t seed) {
+  auto run = [&](ArticulationMethod method, bool factorised, int threads, uint64_t seed) {
     tbb::task_arena arena(threads);
     HandLikelihood like;
     like.configure(sc.model, kW, kH, LikelihoodParams{}, threads);
     FilterParams fp;
     fp.method = method;
-    fp.particles = 600;  // enough work for the second thread to take part
+    fp.factorised = factorised;
+    fp.particles = factorised ? 60 : 600;  // enough work for the second thread to take part
     fp.seed = seed;
     ArticulationFilter f;
     f.configure(sc.space, sc.model, fp, &like, &arena);
@@ -373,21 +378,34 @@ TEST(ArticulationFilter, SameOutputForOneAndTwoThreadsAndForASeed) {
     }
     r.weights = f.weights();
     r.log_like = f.log_likelihoods();
+    if (factorised)
+      for (int finger = 0; finger < kFingers; ++finger) {
+        const auto& fs = f.finger_samples(finger);
+        r.weights.insert(r.weights.end(), fs.weight.begin(), fs.weight.end());
+        r.log_like.insert(r.log_like.end(), fs.log_like.begin(), fs.log_like.end());
+      }
     // Whether the second thread took part depends on the scheduler (on a
     // loaded machine TBB may run every block on one thread), so it is not
-    // asserted; 600 particles in blocks give it the chance on an idle machine.
+    // asserted; 600 particles in blocks (five fingers) give it the chance on
+    // an idle machine.
     return r;
   };
-  for (const ArticulationMethod method :
-       {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
-    const Run one = run(method, 1, 5), two = run(method, 2, 5), again = run(method, 2, 5), other = run(method, 2, 6);
-    EXPECT_EQ(one.weights, two.weights) << method_name(method);
-    EXPECT_EQ(one.log_like, two.log_like) << method_name(method);
-    EXPECT_EQ(one.estimates, two.estimates) << method_name(method);
-    EXPECT_EQ(two.log_like, again.log_like) << method_name(method);
-    EXPECT_EQ(two.estimates, again.estimates) << method_name(method);
-    EXPECT_NE(two.log_like, other.log_like) << method_name(method);
-    EXPECT_NE(two.estimates.back(), other.estimates.back()) << method_name(method);
+  struct Case {
+    ArticulationMethod method;
+    bool factorised;
+  };
+  for (const Case c : {Case{ArticulationMethod::kManifold, true}, Case{ArticulationMethod::kManifold, false},
+                       Case{ArticulationMethod::kCondensation, false}, Case{ArticulationMethod::kRandomSearch, false}}) {
+    const std::string name = std::string(method_name(c.method)) + (c.factorised ? " (factorised)" : "");
+    const Run one = run(c.method, c.factorised, 1, 5), two = run(c.method, c.factorised, 2, 5),
+              again = run(c.method, c.factorised, 2, 5), other = run(c.method, c.factorised, 2, 6);
+    EXPECT_EQ(one.weights, two.weights) << name;
+    EXPECT_EQ(one.log_like, two.log_like) << name;
+    EXPECT_EQ(one.estimates, two.estimates) << name;
+    EXPECT_EQ(two.log_like, again.log_like) << name;
+    EXPECT_EQ(two.estimates, again.estimates) << name;
+    EXPECT_NE(two.log_like, other.log_like) << name;
+    EXPECT_NE(two.estimates.back(), other.estimates.back()) << name;
   }
 }
 
@@ -404,14 +422,243 @@ TEST(ArticulationFilter, EstimateMovesTowardTheRenderedArticulation) {
   const double before = mean_abs_joint_error(start, truth);
   for (const ArticulationMethod method :
        {ArticulationMethod::kManifold, ArticulationMethod::kCondensation, ArticulationMethod::kRandomSearch}) {
+    for (const bool factorised : {false, true}) {
+      if (factorised && method != ArticulationMethod::kManifold) continue;
+      FilterParams fp;
+      fp.method = method;
+      fp.factorised = factorised;
+      fp.particles = factorised ? 30 : 150;
+      ArticulationFilter f;
+      f.configure(sc.space, sc.model, fp, &sc.like, &arena);
+      f.reset(start);
+      for (int k = 0; k < 6; ++k) ASSERT_EQ(f.step(sc.pose, 1 + k, 0), FilterStatus::kOk);
+      EXPECT_LT(mean_abs_joint_error(f.estimate().joints, truth), 0.5 * before)
+          << method_name(method) << (factorised ? " (factorised)" : "");
+    }
+  }
+}
+
+namespace {
+
+// The free joints of a finger in the factorised sampler (DIP = r PIP for the
+// four fingers, all four joints for the thumb).
+std::vector<int> free_slots(int finger) {
+  return finger == kThumb ? std::vector<int>{kFlex1, kAbd, kFlex2, kFlex3} : std::vector<int>{kFlex1, kAbd, kFlex2};
+}
+
+// A start posture off every finger segment: each finger flexed at the MCP
+// with the PIP nearly straight (no point of the extended-curled, extended-
+// hooked or hooked-curled segments is near it).
+JointAngles off_segment_start() {
+  JointAngles j{};
+  for (int f = 0; f < kFingers; ++f) {
+    j[joint_index(f, kFlex1)] = f == kThumb ? 25.0 : 45.0;
+    j[joint_index(f, kAbd)] = f == kThumb ? 10.0 : 0.0;
+    j[joint_index(f, kFlex2)] = f == kThumb ? 30.0 : 20.0;
+    j[joint_index(f, kFlex3)] = f == kThumb ? 35.0 : 20.0 * 2.0 / 3.0;
+  }
+  return j;
+}
+
+// Squared distance of the flexion joints (abduction aside) of y from a
+// finger's nearest segment, and that segment with y's parameter on it,
+// recomputed from the exposed states and segments.
+struct Nearest {
+  int segment = -1;
+  double s = 0, r2 = 1e300;
+};
+Nearest nearest_segment(const ArticulationFilter& f, int finger, const std::array<double, kJointsPerFinger>& y,
+                        const std::vector<int>& slots, bool flexion_only) {
+  Nearest best;
+  const auto& st = f.finger_states(finger);
+  const auto& sg = f.finger_segments(finger);
+  for (size_t m = 0; m < sg.size(); ++m) {
+    const auto& a = st[static_cast<size_t>(sg[m].first)];
+    const auto& b = st[static_cast<size_t>(sg[m].second)];
+    double dd = 0.0, pd = 0.0;
+    for (const int sl : slots) {
+      if (flexion_only && sl == kAbd) continue;
+      const size_t u = static_cast<size_t>(sl);
+      dd += (b[u] - a[u]) * (b[u] - a[u]);
+      pd += (y[u] - a[u]) * (b[u] - a[u]);
+    }
+    const double sp = std::clamp(pd / dd, 0.0, 1.0);
+    double r2 = 0.0;
+    for (const int sl : slots) {
+      if (flexion_only && sl == kAbd) continue;
+      const size_t u = static_cast<size_t>(sl);
+      const double r = y[u] - a[u] - sp * (b[u] - a[u]);
+      r2 += r * r;
+    }
+    if (r2 < best.r2) best = {static_cast<int>(m), sp, r2};
+  }
+  return best;
+}
+
+}  // namespace
+
+TEST(ArticulationFilter, FactorisedWeightsFollowEq7PerFinger) {
+  // Per finger, from the exposed samples: f = N(y_t, Q) times the anatomical
+  // and segment terms, g = alpha N(y_t, Q) + (1 - alpha) p_m, p_m the
+  // density of eqs. 4-6 with s integrated out on the nearest segment
+  // (N(a + s_t d, W + sigma_s^2 d d^T)), or at a state the mean over the
+  // segments from it; weights ∝ L f / g normalised over the finger's
+  // samples, DIP = r PIP, and the estimate their weighted mean. The start
+  // is off every segment, and the open hand is at a state.
+  for (const bool at_state : {false, true}) {
+    Scene sc;
+    sc.show(test::named_posture("grasp"), 8);
+    tbb::task_arena arena(2);
     FilterParams fp;
-    fp.method = method;
-    fp.particles = 150;
+    fp.particles = 200;
     ArticulationFilter f;
     f.configure(sc.space, sc.model, fp, &sc.like, &arena);
+    JointAngles start = clamp_to_limits(sc.model, off_segment_start());
+    if (at_state)
+      for (int finger = 0; finger < kFingers; ++finger)
+        for (int sl = 0; sl < kJointsPerFinger; ++sl)
+          start[joint_index(finger, sl)] = f.finger_states(finger)[0][static_cast<size_t>(sl)];
     f.reset(start);
-    for (int k = 0; k < 6; ++k) ASSERT_EQ(f.step(sc.pose, 1 + k, 0), FilterStatus::kOk);
-    EXPECT_LT(mean_abs_joint_error(f.estimate().joints, truth), 0.5 * before) << method_name(method);
+    ASSERT_EQ(f.step(sc.pose, 3, 0), FilterStatus::kOk);
+    ASSERT_EQ(f.samples_per_step(), kFingers * fp.particles * fp.sweeps);
+    for (int finger = 0; finger < kFingers; ++finger) {
+      const auto& fs = f.finger_samples(finger);
+      ASSERT_EQ(fs.weight.size(), static_cast<size_t>(fp.particles));
+      const std::vector<int> slots = free_slots(finger);
+      const int k = static_cast<int>(slots.size());
+      std::array<double, kJointsPerFinger> y_arr{};
+      space::ConfigVector y_t(k), q(k), w(k);
+      for (int u = 0; u < k; ++u) {
+        const int sl = slots[static_cast<size_t>(u)];
+        y_t[u] = start[joint_index(finger, sl)];
+        y_arr[static_cast<size_t>(sl)] = y_t[u];
+        q[u] = sl == kAbd ? fp.finger_dynamics_abd_deg : fp.finger_dynamics_deg;
+        w[u] = sl == kAbd ? fp.finger_walk_abd_deg : fp.finger_walk_deg;
+      }
+      // The proposal's segments: the nearest, or every one from the state.
+      const Nearest near = nearest_segment(f, finger, y_arr, slots, false);
+      const auto& st = f.finger_states(finger);
+      const auto& sg = f.finger_segments(finger);
+      int state = -1;
+      if (near.s <= fp.basis_radius) state = sg[static_cast<size_t>(near.segment)].first;
+      if (near.s >= 1.0 - fp.basis_radius) state = sg[static_cast<size_t>(near.segment)].second;
+      EXPECT_EQ(state >= 0, at_state) << finger;
+      struct Component {
+        space::ConfigVector mean;
+        Eigen::MatrixXd cov;
+      };
+      std::vector<Component> parts;
+      for (size_t m = 0; m < sg.size(); ++m) {
+        if (state >= 0 ? (sg[m].first != state && sg[m].second != state) : static_cast<int>(m) != near.segment) continue;
+        space::ConfigVector a(k), dir(k);
+        for (int u = 0; u < k; ++u) {
+          const size_t sl = static_cast<size_t>(slots[static_cast<size_t>(u)]);
+          a[u] = st[static_cast<size_t>(sg[m].first)][sl];
+          dir[u] = st[static_cast<size_t>(sg[m].second)][sl] - a[u];
+        }
+        const double s_c = state < 0 ? near.s : (sg[m].first == state ? 0.0 : 1.0);
+        Eigen::MatrixXd cov = Eigen::MatrixXd(w.array().square().matrix().asDiagonal());
+        cov += fp.finger_sigma_s * fp.finger_sigma_s * Eigen::VectorXd(dir) * Eigen::VectorXd(dir).transpose();
+        parts.push_back({a + s_c * dir, cov});
+      }
+      ASSERT_FALSE(parts.empty());
+      if (at_state && finger != kThumb) {
+        EXPECT_EQ(parts.size(), 2u) << finger;  // to curled and to hooked
+      }
+      std::vector<double> lw(fs.weight.size());
+      double mx = -std::numeric_limits<double>::infinity();
+      for (size_t i = 0; i < fs.weight.size(); ++i) {
+        const auto& y = fs.joints[i];
+        if (finger != kThumb) {
+          EXPECT_NEAR(y[kFlex3], fp.dip_pip_ratio * y[kFlex2], 1e-9);
+        }
+        space::ConfigVector v(k);
+        for (int u = 0; u < k; ++u) v[u] = y[static_cast<size_t>(slots[static_cast<size_t>(u)])];
+        const double l_dyn = log_normal_diag(v, y_t, q);
+        double l_prior = -0.5 * nearest_segment(f, finger, y, slots, true).r2 / (fp.finger_tube_deg * fp.finger_tube_deg);
+        if (finger != kThumb) {
+          const double cs = std::max(0.0, std::cos(y[kFlex1] * kRadPerDeg));
+          const double sigma = fp.abduction_sigma_min_deg + fp.abduction_sigma_range_deg * cs * cs;
+          l_prior += -0.5 * (y[kAbd] / sigma) * (y[kAbd] / sigma) - std::log(sigma);
+          const double h = std::min(0.0, y[kFlex1]) / fp.hyperextension_sigma_deg;
+          l_prior += -0.5 * h * h;
+        }
+        EXPECT_NEAR(fs.log_f[i], l_dyn + l_prior, 1e-9 * (1.0 + std::fabs(l_dyn + l_prior))) << finger << " " << i;
+        double pm = 0.0;
+        for (const auto& c : parts) pm += std::exp(log_normal_full(v, c.mean, c.cov)) / static_cast<double>(parts.size());
+        const double a = fp.finger_prior_fraction;
+        const double lg = std::log(a * std::exp(l_dyn) + (1.0 - a) * pm);
+        EXPECT_NEAR(fs.log_g[i], lg, 1e-8 * (1.0 + std::fabs(lg))) << finger << " " << i;
+        lw[i] = fs.log_like[i] + fs.log_f[i] - fs.log_g[i];
+        mx = std::max(mx, lw[i]);
+      }
+      double sum = 0.0;
+      for (const double l : lw) sum += std::exp(l - mx);
+      std::array<double, kJointsPerFinger> mean{};
+      for (size_t i = 0; i < lw.size(); ++i) {
+        const double wi = std::exp(lw[i] - mx) / sum;
+        EXPECT_NEAR(fs.weight[i], wi, 1e-12 + 1e-9 * wi) << finger << " " << i;
+        for (int sl = 0; sl < kJointsPerFinger; ++sl)
+          mean[static_cast<size_t>(sl)] += wi * fs.joints[i][static_cast<size_t>(sl)];
+      }
+      for (int sl = 0; sl < kJointsPerFinger; ++sl)
+        EXPECT_NEAR(f.estimate().joints[joint_index(finger, sl)], mean[static_cast<size_t>(sl)], 1e-9)
+            << finger << " " << sl;
+    }
+  }
+}
+
+TEST(ArticulationFilter, FactorisedWeightsWithAFlatLikelihoodRecoverTheTrackingPrior) {
+  // Known answer of eq. 7: with a likelihood that says nothing (tempered
+  // flat), pi = f / g, and the weighted samples represent f whatever g drew
+  // them from. f is here N(y_t, Q) alone (the anatomical and segment terms
+  // off), so the
+  // weighted mean of every finger's free joints is y_t, although 80% of the
+  // samples were drawn around the segment, away from y_t: their plain mean
+  // is pulled toward it (which the check also asserts, so that a g that
+  // ignored the manifold part would fail here too).
+  Scene sc;
+  sc.show(test::named_posture("open"), 9);
+  LikelihoodParams lp;
+  lp.temperature = 1e12;
+  HandLikelihood flat;
+  flat.configure(sc.model, kW, kH, lp, 2);
+  flat.prepare_frame(sc.frames.maps());
+  tbb::task_arena arena(2);
+  FilterParams fp;
+  fp.particles = 6000;
+  fp.sweeps = 1;
+  fp.finger_prior_fraction = 0.2;
+  fp.finger_dynamics_deg = 6.0;
+  fp.finger_dynamics_abd_deg = 3.0;
+  fp.abduction_sigma_range_deg = 0.0;
+  fp.hyperextension_sigma_deg = 0.0;
+  fp.finger_tube_deg = 0.0;
+  ArticulationFilter f;
+  f.configure(sc.space, sc.model, fp, &flat, &arena);
+  const JointAngles start = clamp_to_limits(sc.model, off_segment_start());
+  f.reset(start);
+  ASSERT_EQ(f.step(sc.pose, 4, 0), FilterStatus::kOk);
+  for (int finger = 0; finger < kFingers; ++finger) {
+    const auto& fs = f.finger_samples(finger);
+    double sum2 = 0.0;
+    for (const double w : fs.weight) sum2 += w * w;
+    const double ess = 1.0 / sum2;
+    for (const int sl : free_slots(finger)) {
+      double weighted = 0.0, plain = 0.0;
+      for (size_t i = 0; i < fs.weight.size(); ++i) {
+        weighted += fs.weight[i] * fs.joints[i][static_cast<size_t>(sl)];
+        plain += fs.joints[i][static_cast<size_t>(sl)] / static_cast<double>(fs.weight.size());
+      }
+      const double truth = start[joint_index(finger, sl)];
+      const double q = sl == kAbd ? fp.finger_dynamics_abd_deg : fp.finger_dynamics_deg;
+      // Monte Carlo error of a self-normalised estimate with this ESS.
+      const double tolerance = 5.0 * q / std::sqrt(ess);
+      EXPECT_NEAR(weighted, truth, tolerance) << "finger " << finger << " joint " << sl;
+      if (sl == kFlex2 && finger != kThumb) {
+        EXPECT_GT(std::fabs(plain - truth), 3.0 * tolerance) << finger;  // the segments pull the PIP up
+      }
+    }
   }
 }
 
