@@ -64,6 +64,27 @@ Scene make_scene(const HandRegion& region, uint32_t seed) {
   return s;
 }
 
+// The open hand's scene, a model learned from it and an extractor with its
+// maps, as the real-scene path starts.
+struct Learned {
+  HandRegion region;
+  Scene scene;
+  HandColourModel model;
+  EdgeExtractor extractor;
+  EdgeMaps maps;
+  explicit Learned(uint32_t seed, const EdgeParams& params = {}) {
+    const auto uv = open_hand();
+    region = make_hand_region(uv.data(), kW, kH);
+    scene = make_scene(region, seed);
+    EXPECT_TRUE(model.learn(scene.view(), region));
+    extractor.configure(kW, kH, params);
+    extractor.prepare(maps);
+  }
+  EdgeStatus process_scene() {
+    return extractor.process_scene(scene.grey_view(), scene.view(), region, model, maps);
+  }
+};
+
 }  // namespace
 
 TEST(KernelsHandColour, ChromaBinsFollowBt601AndSetAsideDarkAndBrightPixels) {
@@ -120,16 +141,10 @@ TEST(KernelsHandColour, LearnsTheHandAgainstClutterAndHoldsWithoutEvidence) {
 }
 
 TEST(KernelsHandColour, SceneSilhouetteIsTheHandWithoutForearmAndEdgesLieOnItsOutline) {
-  const auto uv = open_hand();
-  const HandRegion r = make_hand_region(uv.data(), kW, kH);
-  const Scene s = make_scene(r, 2);
-  HandColourModel model;
-  ASSERT_TRUE(model.learn(s.view(), r));
-  EdgeExtractor extractor;
-  extractor.configure(kW, kH, EdgeParams{});
-  EdgeMaps maps;
-  extractor.prepare(maps);
-  ASSERT_EQ(extractor.process_scene(s.grey_view(), s.view(), r, model, maps), EdgeStatus::kOk);
+  Learned l(2);
+  const Scene& s = l.scene;
+  const EdgeMaps& maps = l.maps;
+  ASSERT_EQ(l.process_scene(), EdgeStatus::kOk);
   EXPECT_TRUE(maps.scene);
   int both = 0, either = 0, forearm = 0;
   for (int y = 0; y < kH; ++y)
@@ -163,25 +178,17 @@ TEST(KernelsHandColour, SceneSilhouetteIsTheHandWithoutForearmAndEdgesLieOnItsOu
   // Without the colour filter the stripes' edges come back.
   EdgeParams all;
   all.colour_edge_contrast = 0;
-  EdgeExtractor unfiltered;
-  unfiltered.configure(kW, kH, all);
-  EdgeMaps maps2;
-  unfiltered.prepare(maps2);
-  unfiltered.process_scene(s.grey_view(), s.view(), r, model, maps2);
-  EXPECT_GT(maps2.edge_count, 2 * maps.edge_count);
+  Learned unfiltered(2, all);
+  unfiltered.process_scene();
+  EXPECT_GT(unfiltered.maps.edge_count, 2 * maps.edge_count);
 }
 
 TEST(KernelsHandColour, ACleanFrameAfterASceneFrameLeavesNoHandProbabilityBehind) {
-  const auto uv = open_hand();
-  const HandRegion r = make_hand_region(uv.data(), kW, kH);
-  const Scene s = make_scene(r, 3);
-  HandColourModel model;
-  ASSERT_TRUE(model.learn(s.view(), r));
-  EdgeExtractor extractor;
-  extractor.configure(kW, kH, EdgeParams{});
-  EdgeMaps maps;
-  extractor.prepare(maps);
-  extractor.process_scene(s.grey_view(), s.view(), r, model, maps);
+  Learned l(3);
+  const Scene& s = l.scene;
+  EdgeMaps& maps = l.maps;
+  EdgeExtractor& extractor = l.extractor;
+  l.process_scene();
   EXPECT_GT(std::count_if(maps.hand_probability.begin(), maps.hand_probability.end(), [](uint8_t v) { return v > 0; }),
             1000);
   extractor.process(s.grey_view(), maps);
@@ -190,5 +197,5 @@ TEST(KernelsHandColour, ACleanFrameAfterASceneFrameLeavesNoHandProbabilityBehind
             0);
   // Bad sizes leave the maps alone.
   const RgbView small{s.rgb.data(), kW / 2, kH, kW * 3};
-  EXPECT_EQ(extractor.process_scene(s.grey_view(), small, r, model, maps), EdgeStatus::kBadSize);
+  EXPECT_EQ(extractor.process_scene(s.grey_view(), small, l.region, l.model, maps), EdgeStatus::kBadSize);
 }

@@ -33,24 +33,21 @@ uint16_t closed_port() {
 }  // namespace
 
 TEST(PlatformMqtt, TargetsNameHostPortAndTopic) {
-  MqttTarget t = parse_mqtt_target("broker.local:1884/fleet/hand/7");
-  EXPECT_EQ(t.host, "broker.local");
-  EXPECT_EQ(t.port, 1884);
-  EXPECT_EQ(t.topic, "fleet/hand/7");
-  t = parse_mqtt_target("10.0.0.2/handcap");
-  EXPECT_EQ(t.host, "10.0.0.2");
-  EXPECT_EQ(t.port, 1883);
-  EXPECT_EQ(t.topic, "handcap");
-  t = parse_mqtt_target("/handcap");
-  EXPECT_EQ(t.host, "127.0.0.1");
-  EXPECT_EQ(t.port, 1883);
-  t = parse_mqtt_target("[::1]:1900/a/b");
-  EXPECT_EQ(t.host, "::1");
-  EXPECT_EQ(t.port, 1900);
-  EXPECT_EQ(t.topic, "a/b");
-  t = parse_mqtt_target("[fe80::1]/x");
-  EXPECT_EQ(t.host, "fe80::1");
-  EXPECT_EQ(t.port, 1883);
+  struct Case {
+    const char* text;
+    const char* host;
+    uint16_t port;
+    const char* topic;
+  };
+  for (const Case& c : {Case{"broker.local:1884/fleet/hand/7", "broker.local", 1884, "fleet/hand/7"},
+                        Case{"10.0.0.2/handcap", "10.0.0.2", 1883, "handcap"},
+                        Case{"/handcap", "127.0.0.1", 1883, "handcap"},
+                        Case{"[::1]:1900/a/b", "::1", 1900, "a/b"}, Case{"[fe80::1]/x", "fe80::1", 1883, "x"}}) {
+    const MqttTarget t = parse_mqtt_target(c.text);
+    EXPECT_EQ(t.host, c.host) << c.text;
+    EXPECT_EQ(t.port, c.port) << c.text;
+    EXPECT_EQ(t.topic, c.topic) << c.text;
+  }
 }
 
 TEST(PlatformMqtt, BadTargetsAreRefusedNamingTheText) {
