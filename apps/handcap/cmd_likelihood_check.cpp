@@ -23,7 +23,7 @@
 #include "engine/io/hand_json.hpp"
 #include "engine/io/pose_csv.hpp"
 #include "engine/io/sequence_json.hpp"
-#include "engine/tracker/tracker_params.hpp"
+#include "engine/tracker/track_loop.hpp"
 #include "kernels/edges/edge_extractor.hpp"
 #include "platform/errors.hpp"
 #include "platform/image/image_files.hpp"
@@ -46,13 +46,11 @@ int run_likelihood_check(const LikelihoodCheckArgs& a) {
   if (truth.empty()) throw InputError(a.sequence + ": empty ground truth");
   const cv::Mat first = platform::image::read_grey_image_file(spec.frame_path(0));
   const int width = first.cols, height = first.rows;
-  const TrackerParams tp;  // the tracker's default likelihood
+  const TrackOptions defaults;  // the tracker's default likelihood and edge stage
   HandLikelihood like;
-  like.configure(model, width, height, tp.likelihood, 1);
+  like.configure(model, width, height, defaults.params.likelihood, 1);
   kernels::EdgeExtractor extractor;
-  kernels::EdgeParams ep;
-  ep.distance_transform = false;
-  extractor.configure(width, height, ep);
+  extractor.configure(width, height, edge_params_for(defaults));
   kernels::EdgeMaps maps;
   extractor.prepare(maps);
   struct FingerStat {

@@ -98,8 +98,7 @@ inline CLI::Validator udp_target_validator() {
 // anything runs (a usage error, exit 2, not the stage's std::invalid_argument).
 inline void check_edge_params(const TrackOptions& options, int width, int height) {
   try {
-    kernels::EdgeExtractor probe;
-    probe.configure(width, height, edge_params_for(options));
+    kernels::EdgeExtractor::check(width, height, edge_params_for(options));
   } catch (const std::invalid_argument& e) {
     throw CLI::ValidationError("--param", fmt::format("{} for {}x{} frames", e.what(), width, height));
   }

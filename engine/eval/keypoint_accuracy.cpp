@@ -11,6 +11,7 @@
 
 #include "engine/io/csv_text.hpp"
 #include "engine/io/format_error.hpp"
+#include "engine/eval/report_json.hpp"
 
 namespace handcap {
 
@@ -75,8 +76,6 @@ constexpr std::array<const char*, kKeypoints> kNames = {
     "wrist",      "thumb_cmc",  "thumb_mcp",  "thumb_ip",   "thumb_tip",  "index_mcp", "index_pip",
     "index_dip",  "index_tip",  "middle_mcp", "middle_pip", "middle_dip", "middle_tip", "ring_mcp",
     "ring_pip",   "ring_dip",   "ring_tip",   "little_mcp", "little_pip", "little_dip", "little_tip"};
-
-nlohmann::ordered_json number_or_null(double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nullptr; }
 
 std::string cell(double v, int decimals) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : "-"; }
 

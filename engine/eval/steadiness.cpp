@@ -6,6 +6,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "engine/eval/report_json.hpp"
+
 namespace handcap {
 
 JointSteadiness joint_steadiness(const std::vector<PoseRecord>& rows) {
@@ -46,8 +48,8 @@ std::string joint_steadiness_json(const JointSteadiness& s) {
   j["rows"] = s.rows;
   j["pairs"] = s.pairs;
   j["triples"] = s.triples;
-  j["step_deg"] = std::isfinite(s.step_deg) ? nlohmann::ordered_json(s.step_deg) : nlohmann::ordered_json(nullptr);
-  j["jitter_deg"] = std::isfinite(s.jitter_deg) ? nlohmann::ordered_json(s.jitter_deg) : nlohmann::ordered_json(nullptr);
+  j["step_deg"] = number_or_null(s.step_deg);
+  j["jitter_deg"] = number_or_null(s.jitter_deg);
   return j.dump() + "\n";
 }
 

@@ -11,8 +11,6 @@ void ImageObserver::configure(int width, int height, const kernels::EdgeParams& 
   colour_.set_params(scene.colour);
   colour_.reset();
   colour_frames_ = colour_frames;
-  width_ = width;
-  height_ = height;
   region_ = {};
 }
 
@@ -28,9 +26,10 @@ kernels::EdgeStatus ImageObserver::observe(const uint8_t* rgb, const kernels::Gr
     uv[2 * i + 1] = static_cast<float>(keypoints->uv[i].y());
     weight += keypoints->weight[i];
   }
-  region_ = kernels::make_hand_region(uv.data(), width_, height_, scene_.region_margin);
+  const int width = extractor_.width(), height = extractor_.height();
+  region_ = kernels::make_hand_region(uv.data(), width, height, scene_.region_margin);
   if (!region_.valid) return extractor_.process(grey, out);
-  const kernels::RgbView view{rgb, width_, height_, static_cast<std::ptrdiff_t>(width_) * 3};
+  const kernels::RgbView view{rgb, width, height, static_cast<std::ptrdiff_t>(width) * 3};
   if (weight / kKeypoints >= scene_.learn_min_presence) colour_.learn(view, region_);
   if (!colour_.learned()) return extractor_.process(grey, out);
   return extractor_.process_scene(grey, view, region_, colour_, out);

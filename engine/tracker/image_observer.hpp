@@ -41,8 +41,9 @@ class ImageObserver {
   void configure(int width, int height, const kernels::EdgeParams& edges, const SceneParams& scene, bool colour_frames);
   void prepare(kernels::EdgeMaps& maps) const { extractor_.prepare(maps); }
   void restart() noexcept { colour_.reset(); }
-  // `rgb`: the frame (width * height * 3, contiguous) when configured for
-  // colour, else null; `keypoints`: this frame's, or null.
+  // `rgb`: the frame (width * height * 3, contiguous), read only when
+  // configured for colour; `keypoints`: this frame's (or null), read only
+  // then too.
   kernels::EdgeStatus observe(const uint8_t* rgb, const kernels::GreyView& grey, const KeypointObservation* keypoints,
                               kernels::EdgeMaps& out) noexcept;
   const kernels::HandColourModel& colour_model() const noexcept { return colour_; }
@@ -54,7 +55,6 @@ class ImageObserver {
   kernels::HandRegion region_;
   SceneParams scene_;
   bool colour_frames_ = false;
-  int width_ = 0, height_ = 0;
 };
 
 }  // namespace handcap

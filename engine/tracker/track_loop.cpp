@@ -70,7 +70,7 @@ void SequentialTracker::process(uint64_t index, FrameResult& out) noexcept {
     front_.process(colour_.data(), grey_.data(), observation_);
     tracker_.set_keypoints(&observation_, use_);
   }
-  observer_.observe(keypoints_ ? colour_.data() : nullptr, grey_.view(), keypoints_ ? &observation_ : nullptr, maps_);
+  observer_.observe(colour_.data(), grey_.view(), &observation_, maps_);
   if (inspect_) inspect_(index, keypoints_ ? colour_.data() : nullptr, grey_.view(), maps_);
   tracker_.track(maps_, index, out);
 }

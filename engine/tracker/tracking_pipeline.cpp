@@ -122,21 +122,18 @@ class EdgeStage final : public pipeline::Stage<TrackerFrame> {
   explicit EdgeStage(TrackerContext& ctx) : ctx_(ctx) {}
   std::string_view name() const noexcept override { return "edges"; }
   void configure(pipeline::StageSetup<TrackerFrame>& setup) override {
-    colour_ = ctx_.keypoints == KeypointUse::kFull;
-    observer_.configure(ctx_.width, ctx_.height, ctx_.edge_params, ctx_.scene, colour_);
+    observer_.configure(ctx_.width, ctx_.height, ctx_.edge_params, ctx_.scene, ctx_.keypoints == KeypointUse::kFull);
     setup.for_each_payload([&](TrackerFrame& f) { observer_.prepare(f.edges); });
   }
   StageStatus process(pipeline::Frame<TrackerFrame>& f) noexcept override {
     TrackerFrame& t = f.payload;
-    if (t.capture == platform::FrameStatus::kOk)
-      observer_.observe(colour_ ? t.colour.data() : nullptr, t.grey.view(), colour_ ? &t.keypoints : nullptr, t.edges);
+    if (t.capture == platform::FrameStatus::kOk) observer_.observe(t.colour.data(), t.grey.view(), &t.keypoints, t.edges);
     return StageStatus::kOk;
   }
 
  private:
   TrackerContext& ctx_;
   ImageObserver observer_;
-  bool colour_ = false;
 };
 
 class PoseStage final : public pipeline::Stage<TrackerFrame> {

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "kernels/raster/raster_index.hpp"
+
 namespace handcap::kernels {
 
 namespace {
@@ -55,12 +57,6 @@ int convex_hull(std::array<float, 42> pts, int n, float* out) noexcept {
   const int m = std::min(k - 1, HandRegion::kMaxPolygon);
   std::copy(h.begin(), h.begin() + 2 * std::max(m, 0), out);
   return std::max(m, 0);
-}
-
-int saturate_floor(float v, int lo, int hi) noexcept {
-  if (!(v > static_cast<float>(lo))) return lo;
-  if (!(v < static_cast<float>(hi))) return hi;
-  return static_cast<int>(std::floor(v));
 }
 
 }  // namespace
@@ -126,8 +122,9 @@ HandRegion make_hand_region(const float* uv, int width, int height, float margin
       x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
     }
     const float grow = margin * size;
-    r.box = {saturate_floor(x0 - grow, 0, width - 1), saturate_floor(y0 - grow, 0, height - 1),
-             saturate_floor(x1 + grow, 0, width - 1), saturate_floor(y1 + grow, 0, height - 1)};
+    auto px_in = [](float v, int hi) { return std::clamp(floor_saturated(v), 0, hi); };
+    r.box = {px_in(x0 - grow, width - 1), px_in(y0 - grow, height - 1), px_in(x1 + grow, width - 1),
+             px_in(y1 + grow, height - 1)};
   }
   r.wrist_x = px(0);
   r.wrist_y = py(0);

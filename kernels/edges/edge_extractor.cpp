@@ -66,7 +66,7 @@ bool maps_fit(const EdgeMaps& m, int width, int height, float max_distance, bool
 
 }  // namespace
 
-void EdgeExtractor::configure(int width, int height, const EdgeParams& params) {
+void EdgeExtractor::check(int width, int height, const EdgeParams& params) {
   require(width >= 16 && height >= 16 && width <= 8192 && height <= 8192, "frame size must be 16..8192 per side");
   require(params.border_band >= 1 && 2 * params.border_band < std::min(width, height), "border_band out of range");
   require(params.noise_floor > 0.f && params.noise_floor < 64.f, "noise_floor must be in (0, 64)");
@@ -85,6 +85,10 @@ void EdgeExtractor::configure(int width, int height, const EdgeParams& params) {
   require(params.scene_low_ratio > 0.f && params.scene_low_ratio <= 1.f, "scene_low_ratio must be in (0, 1]");
   require(params.max_distance >= 1.f && params.max_distance <= static_cast<float>(kMaxDistanceCap),
           "max_distance must be in [1, 127]");
+}
+
+void EdgeExtractor::configure(int width, int height, const EdgeParams& params) {
+  check(width, height, params);
   params_ = params;
   width_ = width;
   height_ = height;

@@ -81,6 +81,8 @@ class EdgeExtractor {
   // Sizes everything for width x height frames. Throws std::invalid_argument on
   // a size below 16x16 or above 8192 or an out-of-range parameter.
   void configure(int width, int height, const EdgeParams& params);
+  // configure()'s checks alone (throws std::invalid_argument), allocating nothing.
+  static void check(int width, int height, const EdgeParams& params);
   // Allocates `maps` for the configured size (all "no edge / background /
   // capped"). Call once per EdgeMaps, before its first process().
   void prepare(EdgeMaps& maps) const;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "kernels/raster/raster_index.hpp"
+
 namespace handcap::kernels {
 
 void warp_affine_rgb(const RgbView& src, const double m[6], uint8_t* dst, int w, int h, std::ptrdiff_t dst_stride,
@@ -16,9 +18,7 @@ void warp_affine_rgb(const RgbView& src, const double m[6], uint8_t* dst, int w,
   }
   const int sw = src.width, sh = src.height;
   // Positions in 1/1024 px, weights in 1/1024: products fit 32 bits
-  // (255 * 2^20). Far outside the image every tap is the border: the
-  // coordinates are bounded before the float-to-int casts (the image is at
-  // most 8192 px a side).
+  // (255 * 2^20).
   constexpr double kFar = 1e5;
   constexpr int kBits = 10, kOne = 1 << kBits, kMask = kOne - 1;
   // Bilinear sample at (xq, yq) in 1/1024 px.
@@ -68,11 +68,10 @@ void warp_affine_rgb(const RgbView& src, const double m[6], uint8_t* dst, int w,
         sample(static_cast<int>((xq + 32) >> 6), static_cast<int>((yq + 32) >> 6), out);
       continue;
     }
-    for (int i = 0; i < w; ++i, out += 3) {
-      const double x = std::clamp(m[0] * i + m[1] * j + m[2], -kFar, kFar);
-      const double y = std::clamp(m[3] * i + m[4] * j + m[5], -kFar, kFar);
-      sample(static_cast<int>(std::floor(x * kOne + 0.5)), static_cast<int>(std::floor(y * kOne + 0.5)), out);
-    }
+    // Saturated at 2^30 / 1024 px: far beyond the image, every tap the border.
+    for (int i = 0; i < w; ++i, out += 3)
+      sample(floor_saturated((m[0] * i + m[1] * j + m[2]) * kOne + 0.5),
+             floor_saturated((m[3] * i + m[4] * j + m[5]) * kOne + 0.5), out);
   }
 }
 

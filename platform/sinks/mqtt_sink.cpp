@@ -69,7 +69,6 @@ struct MqttSink::Impl {
   mosquitto* client = nullptr;
   MqttOptions options;
   MqttTarget target;
-  bool loop_running = false;
 
   std::atomic<bool> connected{false};
   std::atomic<int64_t> queued{0};  // published to the library, neither sent nor lost yet
@@ -83,6 +82,15 @@ struct MqttSink::Impl {
   void notify() {
     { std::lock_guard<std::mutex> lock(mutex); }
     changed.notify_all();
+  }
+
+  // Takes one message off `queued`; false when a disconnect or close already
+  // counted every queued message lost (the message is not counted twice).
+  bool take_queued() noexcept {
+    int64_t now = queued.load();
+    while (now > 0 && !queued.compare_exchange_weak(now, now - 1)) {
+    }
+    return now > 0;
   }
 
   static void on_connect(mosquitto*, void* self, int rc) {
@@ -109,11 +117,7 @@ struct MqttSink::Impl {
 
   static void on_publish(mosquitto*, void* self, int /*mid*/) {
     auto& impl = *static_cast<Impl*>(self);
-    // A message counted lost by a disconnect is not also sent.
-    int64_t now = impl.queued.load();
-    while (now > 0 && !impl.queued.compare_exchange_weak(now, now - 1)) {
-    }
-    if (now > 0) impl.sent.fetch_add(1);
+    if (impl.take_queued()) impl.sent.fetch_add(1);
     impl.notify();
   }
 
@@ -166,7 +170,6 @@ void MqttSink::configure(const std::string& target_text, const MqttOptions& opti
   if (loop_rc != MOSQ_ERR_SUCCESS)
     throw OutputError(name + ": cannot start the network thread: " + mosquitto_strerror(loop_rc));
   impl->client = client.release();
-  impl->loop_running = true;
   impl_ = std::move(impl);
   closed_stats_ = {};
   peer_ = impl_->target.host + ":" + std::to_string(impl_->target.port) + "/" + impl_->target.topic;
@@ -201,13 +204,9 @@ bool MqttSink::publish(std::string_view payload) noexcept {
   // QoS 1 without a connection: libmosquitto keeps the message in its queue
   // (sent once reconnected) and still answers MOSQ_ERR_NO_CONN.
   if (rc == MOSQ_ERR_SUCCESS || (rc == MOSQ_ERR_NO_CONN && impl.options.qos == 1)) return true;
-  // Not taken: undo the count unless a disconnect already claimed it (lost).
-  int64_t now = impl.queued.load();
-  while (now > 0 && !impl.queued.compare_exchange_weak(now, now - 1)) {
-  }
-  // Otherwise the disconnect counted it lost. MOSQ_ERR_NO_CONN: the
-  // connection dropped between the check and the call.
-  if (now > 0) (rc == MOSQ_ERR_NO_CONN ? impl.dropped_offline : impl.failed).fetch_add(1);
+  // Not taken: undo the count unless a disconnect already counted it lost.
+  // MOSQ_ERR_NO_CONN: the connection dropped between the check and the call.
+  if (impl.take_queued()) (rc == MOSQ_ERR_NO_CONN ? impl.dropped_offline : impl.failed).fetch_add(1);
   impl.last_error.store(rc);
   return false;
 }
@@ -219,12 +218,10 @@ void MqttSink::close(int drain_ms) noexcept {
     impl.wait_for(drain_ms, [&impl] { return impl.queued.load() <= 0 || !impl.connected.load(); });
   const bool was_connected = impl.connected.load();
   mosquitto_disconnect(impl.client);
-  if (impl.loop_running) {
-    // After a clean DISCONNECT the thread ends by itself; a client still
-    // waiting to reconnect is stopped in its sleep.
-    mosquitto_loop_stop(impl.client, !was_connected);
-    impl.loop_running = false;
-  }
+  // The network thread runs whenever impl_ exists (configure). After a clean
+  // DISCONNECT it ends by itself; a client still waiting to reconnect is
+  // stopped in its sleep.
+  mosquitto_loop_stop(impl.client, !was_connected);
   impl.connected.store(false);
   const int64_t left = impl.queued.exchange(0);
   if (left > 0) impl.lost.fetch_add(static_cast<uint64_t>(left));
