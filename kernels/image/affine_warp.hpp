@@ -1,7 +1,7 @@
 // Bilinear affine warp of an 8-bit RGB image into a preallocated one: the
-// crop and the letterbox of the hand networks (engine/keypoints), without
-// cv::warpAffine's per-call buffers (it allocates its coordinate maps on
-// every call, 14 to 28 times a tracked frame; docs/keypoints.md).
+// crop and the letterbox of the hand networks (engine/keypoints), with no
+// allocation per call, which cv::warpAffine cannot promise (it allocates its
+// coordinate maps on every call; docs/keypoints.md, "Speed").
 //
 //   dst(i, j) = sum over the 4 neighbours of src(x, y) of their bilinear
 //   weights times the pixel, rounded half up, where (x, y) = M (i, j, 1)^T
